@@ -1,0 +1,43 @@
+//! bilbo's typed configuration.
+//!
+//! - [`robot`]: the Franka limit profiles (FER, FR3 2024, FR3 2025-10) with the FR3's
+//!   position-dependent velocity curves.
+//! - [`envelope`]: the planner's envelope, "strictest of both arms at 98 %".
+//! - [`schema`]: the configuration tree; [`load`] layers embedded defaults, a file and
+//!   `--set KEY=VALUE` overrides, and reports bad input with file, key, value and expectation.
+
+pub mod envelope;
+pub mod error;
+pub mod load;
+pub mod robot;
+pub mod schema;
+pub mod validate;
+
+pub use envelope::{scaled, strictest};
+pub use error::ConfigError;
+pub use load::{DEFAULT_TOML, LoadedConfig, defaults, load};
+pub use robot::{JOINTS, JointLimits, RobotModel, VelocityCurve};
+pub use schema::*;
+
+impl BilboConfig {
+    /// The limits each arm's controller enforces (100 %): what the verifier checks a trajectory
+    /// against before it is accepted for that arm.
+    pub fn arm_limits(&self) -> (JointLimits, JointLimits) {
+        (self.arms.left.robot.limits(), self.arms.right.robot.limits())
+    }
+
+    /// The planner's envelope for (left, right): both the same under `strictest`.
+    pub fn planner_envelopes(&self) -> (JointLimits, JointLimits) {
+        let (l, r) = self.arm_limits();
+        match self.limits.envelope {
+            EnvelopeKind::Strictest => {
+                let e = strictest(&[&l, &r], self.limits.margin);
+                (e.clone(), e)
+            }
+            EnvelopeKind::PerArm => (
+                scaled(&l, self.limits.margin),
+                scaled(&r, self.limits.margin),
+            ),
+        }
+    }
+}

@@ -1,0 +1,247 @@
+//! The typed configuration tree. Every struct denies unknown keys: a misspelt key is an error, not
+//! a silently ignored setting. Defaults live in `defaults/bilbo.toml`, embedded in every binary.
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot::RobotModel;
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BilboConfig {
+    /// The two arms.
+    pub arms: Arms,
+    /// How the planner's limit envelope is derived from the arms' limits.
+    pub limits: LimitsConfig,
+    /// Trajectory generation.
+    pub planner: PlannerConfig,
+}
+
+/// The two arms of the bimanual set-up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Arms {
+    /// The left arm.
+    pub left: ArmConfig,
+    /// The right arm.
+    pub right: ArmConfig,
+}
+
+/// One arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    /// The robot's limit profile.
+    pub robot: RobotModel,
+}
+
+/// Which limits the planner plans against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EnvelopeKind {
+    /// One envelope for both arms: the element-wise strictest of the two (the paper's choice,
+    /// so the same primitive can be mirrored to either arm).
+    #[serde(rename = "strictest")]
+    Strictest,
+    /// Each arm's own limits.
+    #[serde(rename = "per-arm")]
+    PerArm,
+}
+
+/// Limit envelope settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Fraction of the limits the planner may use, in (0, 1]; positions shrink about the centre.
+    pub margin: f64,
+    /// Strictest-of-both or per-arm.
+    pub envelope: EnvelopeKind,
+    /// Largest |velocity| (rad/s, backward difference) accepted as "at rest" at the start and end.
+    pub rest_velocity: f64,
+    /// Largest |acceleration| (rad/s², backward difference) accepted as "at rest".
+    pub rest_acceleration: f64,
+}
+
+/// The constrained method (the paper's three, plus the unconstrained reproduction).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
+pub enum Method {
+    /// The unconstrained reproduction of the demonstration (Opt-DMP basis without limits).
+    #[serde(rename = "none")]
+    None,
+    /// Uniform slow-down of a classical DMP until the limits hold.
+    #[serde(rename = "tau")]
+    Tau,
+    /// Temporal coupling (Dahlin & Karayiannidis 2021).
+    #[serde(rename = "tc")]
+    Tc,
+    /// Optimisation-based DMP (Sidiropoulos et al. 2023), solved with Clarabel.
+    #[serde(rename = "opt")]
+    Opt,
+}
+
+impl Method {
+    /// All methods.
+    pub const ALL: [Method; 4] = [Method::None, Method::Tau, Method::Tc, Method::Opt];
+
+    /// The config/CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::None => "none",
+            Method::Tau => "tau",
+            Method::Tc => "tc",
+            Method::Opt => "opt",
+        }
+    }
+}
+
+/// How the classical DMP's forcing term is scaled (dmp.md §6.1: the `g − y0` factor explodes when
+/// the goal is near the start, and reference code then silently zeroes the joint).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ForcingScaling {
+    /// Ijspeert's `x (g − y0)`. A joint with |g − y0| below `min_goal_offset` is an error.
+    #[serde(rename = "goal-offset")]
+    GoalOffset,
+    /// `x · range`, the demonstration's range of the joint (dmpbbo's amplitude scaling): robust
+    /// when g ≈ y0, and identical in shape for unchanged goals.
+    #[serde(rename = "amplitude")]
+    Amplitude,
+    /// `x` alone (Hoffmann et al. 2009 style).
+    #[serde(rename = "none")]
+    Unscaled,
+}
+
+/// Objective of the Opt-DMP QP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OptObjective {
+    /// Stay close to the unconstrained positions (the paper's choice).
+    #[serde(rename = "position")]
+    Position,
+    /// Stay close to the unconstrained velocities (Sidiropoulos' DMP*_v).
+    #[serde(rename = "velocity")]
+    Velocity,
+    /// `blend · J_position + (1 − blend) · J_velocity`.
+    #[serde(rename = "blend")]
+    Blend,
+}
+
+/// Where the Opt-DMP constraints are imposed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ConstraintGrid {
+    /// On every 1 ms sample, on the backward differences the Franka controller computes: the
+    /// result is exactly what the robot checks (the default).
+    #[serde(rename = "execution")]
+    Execution,
+    /// On `constraint_points` evenly spaced phase points, on the analytic derivatives (the
+    /// paper's formulation; can overshoot between points).
+    #[serde(rename = "points")]
+    Points,
+}
+
+/// How the Opt-DMP QP is assembled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ConstraintStrategy {
+    /// Constraint generation: start from the equalities, add the worst violated sample of each
+    /// run of violations, re-solve until none is left (the same optimum, far fewer rows).
+    #[serde(rename = "lazy")]
+    Lazy,
+    /// Every candidate row at once (the paper's literal QP; slow).
+    #[serde(rename = "dense")]
+    Dense,
+}
+
+/// Planner settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// The default method.
+    pub method: Method,
+    /// The classical DMP used by tau-DMP and TC-DMP.
+    pub classical: ClassicalConfig,
+    /// tau-DMP.
+    pub tau: TauConfig,
+    /// TC-DMP.
+    pub tc: TcConfig,
+    /// Opt-DMP.
+    pub opt: OptConfig,
+}
+
+/// Classical (Ijspeert/Dahlin) DMP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClassicalConfig {
+    /// Number of kernels H.
+    pub kernels: usize,
+    /// Spring constant K = α_z β_z.
+    pub stiffness: f64,
+    /// Damping D = α_z.
+    pub damping: f64,
+    /// Phase decay α_s.
+    pub alpha_s: f64,
+    /// Forcing-term scaling.
+    pub scaling: ForcingScaling,
+    /// With `goal-offset` scaling, |g − y0| (rad) below which a joint is rejected.
+    pub min_goal_offset: f64,
+    /// The rollout continues until every joint is within this distance of the goal (rad) ...
+    pub settle_position: f64,
+    /// ... and slower than this (rad/s), so the trajectory ends at rest.
+    pub settle_velocity: f64,
+    /// Longest rollout (s) before the planner gives up.
+    pub max_duration: f64,
+}
+
+/// tau-DMP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TauConfig {
+    /// Relative increase of τ after a failed verification.
+    pub step: f64,
+    /// Largest slow-down factor τ/τ_demo tried.
+    pub max_factor: f64,
+}
+
+/// TC-DMP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TcConfig {
+    /// γ_nom: rate at which τ returns to τ0.
+    pub gamma_nominal: f64,
+    /// Initial γ_a of the acceleration potential.
+    pub gamma_a: f64,
+    /// ε of the capped barrier.
+    pub eps: f64,
+    /// Increment of γ_a in the offline search.
+    pub gamma_a_step: f64,
+    /// Largest γ_a the search tries.
+    pub gamma_a_max: f64,
+}
+
+/// Opt-DMP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptConfig {
+    /// Number of GMP kernels N.
+    pub kernels: usize,
+    /// Kernel width factor s_σ.
+    pub width: f64,
+    /// Objective evaluation points M_o.
+    pub objective_points: usize,
+    /// Objective.
+    pub objective: OptObjective,
+    /// Position weight of the `blend` objective, in [0, 1].
+    pub blend: f64,
+    /// Where constraints are imposed.
+    pub constraint_grid: ConstraintGrid,
+    /// Constraint points M_c for the `points` grid.
+    pub constraint_points: usize,
+    /// Lazy (constraint generation) or dense assembly.
+    pub strategy: ConstraintStrategy,
+    /// Impose the jerk limit too (FCI rejects jerk violations).
+    pub jerk: bool,
+    /// Largest number of constraint-generation rounds per joint.
+    pub max_rounds: usize,
+    /// When the QP is infeasible, lengthen τ by this factor and retry ...
+    pub tau_growth: f64,
+    /// ... up to this multiple of the demonstration's duration.
+    pub max_tau_factor: f64,
+    /// Clarabel's iteration limit.
+    pub max_iter: u32,
+}

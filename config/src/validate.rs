@@ -1,0 +1,132 @@
+//! Semantic checks the types alone cannot express (ranges, orderings).
+
+use crate::schema::BilboConfig;
+
+/// A rejected key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    /// Dotted key path.
+    pub key: String,
+    /// What would be accepted.
+    pub expected: String,
+}
+
+fn check(ok: bool, key: &str, expected: &str) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Invalid {
+            key: key.to_string(),
+            expected: expected.to_string(),
+        })
+    }
+}
+
+fn positive(v: f64, key: &str) -> Result<(), Invalid> {
+    check(v.is_finite() && v > 0.0, key, "a finite number > 0")
+}
+
+/// Checks every numeric setting.
+pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
+    let l = &c.limits;
+    check(
+        l.margin.is_finite() && l.margin > 0.0 && l.margin <= 1.0,
+        "limits.margin",
+        "a fraction in (0, 1]",
+    )?;
+    positive(l.rest_velocity, "limits.rest_velocity")?;
+    positive(l.rest_acceleration, "limits.rest_acceleration")?;
+
+    let k = &c.planner.classical;
+    check(
+        (2..=5000).contains(&k.kernels),
+        "planner.classical.kernels",
+        "an integer in 2..=5000",
+    )?;
+    positive(k.stiffness, "planner.classical.stiffness")?;
+    positive(k.damping, "planner.classical.damping")?;
+    positive(k.alpha_s, "planner.classical.alpha_s")?;
+    positive(k.min_goal_offset, "planner.classical.min_goal_offset")?;
+    positive(k.settle_position, "planner.classical.settle_position")?;
+    positive(k.settle_velocity, "planner.classical.settle_velocity")?;
+    check(
+        k.max_duration.is_finite() && k.max_duration > 0.0 && k.max_duration <= 3600.0,
+        "planner.classical.max_duration",
+        "seconds in (0, 3600]",
+    )?;
+
+    let t = &c.planner.tau;
+    check(
+        t.step.is_finite() && t.step > 0.0 && t.step <= 1.0,
+        "planner.tau.step",
+        "a relative step in (0, 1]",
+    )?;
+    check(
+        t.max_factor.is_finite() && t.max_factor >= 1.0,
+        "planner.tau.max_factor",
+        "a factor >= 1",
+    )?;
+
+    let tc = &c.planner.tc;
+    check(
+        tc.gamma_nominal.is_finite() && tc.gamma_nominal >= 0.0,
+        "planner.tc.gamma_nominal",
+        "a finite number >= 0",
+    )?;
+    check(
+        tc.gamma_a.is_finite() && tc.gamma_a >= 0.0,
+        "planner.tc.gamma_a",
+        "a finite number >= 0",
+    )?;
+    positive(tc.eps, "planner.tc.eps")?;
+    positive(tc.gamma_a_step, "planner.tc.gamma_a_step")?;
+    check(
+        tc.gamma_a_max.is_finite() && tc.gamma_a_max >= tc.gamma_a,
+        "planner.tc.gamma_a_max",
+        "a number >= planner.tc.gamma_a",
+    )?;
+
+    let o = &c.planner.opt;
+    check(
+        (4..=1000).contains(&o.kernels),
+        "planner.opt.kernels",
+        "an integer in 4..=1000",
+    )?;
+    positive(o.width, "planner.opt.width")?;
+    check(
+        o.objective_points >= o.kernels && o.objective_points <= 100_000,
+        "planner.opt.objective_points",
+        "an integer >= planner.opt.kernels (the objective must pin every weight) and <= 100000",
+    )?;
+    check(
+        (0.0..=1.0).contains(&o.blend),
+        "planner.opt.blend",
+        "a weight in [0, 1]",
+    )?;
+    check(
+        (2..=100_000).contains(&o.constraint_points),
+        "planner.opt.constraint_points",
+        "an integer in 2..=100000",
+    )?;
+    check(
+        (1..=10_000).contains(&o.max_rounds),
+        "planner.opt.max_rounds",
+        "an integer in 1..=10000",
+    )?;
+    check(
+        o.tau_growth.is_finite() && o.tau_growth > 1.0,
+        "planner.opt.tau_growth",
+        "a factor > 1",
+    )?;
+    check(
+        o.max_tau_factor.is_finite() && o.max_tau_factor >= 1.0,
+        "planner.opt.max_tau_factor",
+        "a factor >= 1",
+    )?;
+    check(
+        o.max_iter >= 10,
+        "planner.opt.max_iter",
+        "an integer >= 10",
+    )?;
+    Ok(())
+}

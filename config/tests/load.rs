@@ -1,0 +1,103 @@
+use std::io::Write;
+
+use bilbo_config::{ConfigError, Method, RobotModel, load};
+
+fn file(text: &str) -> tempfile::NamedTempFile {
+    let mut f = tempfile::NamedTempFile::new().unwrap();
+    f.write_all(text.as_bytes()).unwrap();
+    f
+}
+
+#[test]
+fn embedded_defaults_load_and_validate() {
+    let c = bilbo_config::defaults().unwrap();
+    assert_eq!(c.arms.left.robot, RobotModel::Fer);
+    assert_eq!(c.arms.right.robot, RobotModel::Fr3);
+    assert_eq!(c.limits.margin, 0.98);
+    assert_eq!(c.planner.method, Method::Opt);
+    assert_eq!(c.planner.opt.kernels, 80);
+}
+
+#[test]
+fn a_file_changes_only_its_keys_and_overrides_win() {
+    let f = file("[planner.opt]\nkernels = 60\n[arms.right]\nrobot = \"fr3-2025\"\n");
+    let l = load(Some(f.path()), &["planner.opt.kernels=70".into(), "planner.method=tau".into()])
+        .unwrap();
+    assert_eq!(l.config.planner.opt.kernels, 70);
+    assert_eq!(l.config.planner.opt.width, 4.0);
+    assert_eq!(l.config.arms.right.robot, RobotModel::Fr3_2025);
+    assert_eq!(l.config.planner.method, Method::Tau);
+    assert_eq!(l.origin_of("arms.right.robot"), f.path().display().to_string());
+    assert!(l.origin_of("planner.opt.kernels").starts_with("--set"));
+    assert_eq!(l.origin_of("planner.opt.width"), "embedded defaults");
+}
+
+#[test]
+fn unknown_key_names_file_and_key() {
+    let f = file("[planner.opt]\nkernals = 60\n");
+    let err = load(Some(f.path()), &[]).unwrap_err();
+    match &err {
+        ConfigError::Value { origin, key, value, .. } => {
+            assert_eq!(origin, &f.path().display().to_string());
+            assert_eq!(key, "planner.opt.kernals");
+            assert_eq!(value, "(unknown key)");
+        }
+        other => panic!("wrong error {other:?}"),
+    }
+    let text = err.to_string();
+    assert!(text.contains("kernals"), "{text}");
+}
+
+#[test]
+fn wrong_type_names_file_key_value_and_expectation() {
+    let f = file("[limits]\nmargin = \"lots\"\n");
+    let err = load(Some(f.path()), &[]).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("limits.margin"), "{text}");
+    assert!(text.contains("\"lots\""), "{text}");
+    assert!(text.contains(&f.path().display().to_string()), "{text}");
+}
+
+#[test]
+fn unknown_robot_is_rejected_with_the_choices() {
+    let err = load(None, &["arms.left.robot=ur5".into()]).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("arms.left.robot"), "{text}");
+    assert!(text.contains("fer"), "{text}");
+    assert!(text.contains("--set"), "{text}");
+}
+
+#[test]
+fn out_of_range_margin_is_rejected() {
+    let err = load(None, &["limits.margin=1.5".into()]).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("`limits.margin` = 1.5"), "{text}");
+    assert!(text.contains("(0, 1]"), "{text}");
+}
+
+#[test]
+fn syntax_error_names_line() {
+    let f = file("[limits]\nmargin = = 3\n");
+    match load(Some(f.path()), &[]).unwrap_err() {
+        ConfigError::Syntax { line, .. } => assert_eq!(line, 2),
+        other => panic!("wrong error {other:?}"),
+    }
+}
+
+#[test]
+fn malformed_override_is_rejected() {
+    assert!(matches!(
+        load(None, &["nokey".into()]).unwrap_err(),
+        ConfigError::Override { .. }
+    ));
+    assert!(matches!(
+        load(None, &["limits.margin.x=1".into()]).unwrap_err(),
+        ConfigError::Override { .. }
+    ));
+}
+
+#[test]
+fn missing_file_is_an_io_error() {
+    let err = load(Some(std::path::Path::new("/nonexistent/bilbo.toml")), &[]).unwrap_err();
+    assert!(matches!(err, ConfigError::Io { .. }));
+}
