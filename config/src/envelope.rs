@@ -47,11 +47,7 @@ pub fn strictest(arms: &[&JointLimits], margin: f64) -> JointLimits {
     }
     let names: Vec<&str> = arms.iter().map(|a| a.name.as_str()).collect();
     JointLimits {
-        name: format!(
-            "strictest({})@{:.0}%",
-            names.join(","),
-            margin * 100.0
-        ),
+        name: format!("strictest({})@{:.0}%", names.join(","), margin * 100.0),
         q_min,
         q_max,
         dq_max,
@@ -96,8 +92,16 @@ mod tests {
         let max = [2.6888, 1.7275, 2.8394, -0.1807, 2.7504, 3.7204, 2.8394];
         let min = [-2.6888, -1.7275, -2.8394, -3.0132, -2.7504, 0.5766, -2.8394];
         for j in 0..JOINTS {
-            assert!((env.q_max[j] - max[j]).abs() < 6e-5, "q_max joint {}", j + 1);
-            assert!((env.q_min[j] - min[j]).abs() < 6e-5, "q_min joint {}", j + 1);
+            assert!(
+                (env.q_max[j] - max[j]).abs() < 6e-5,
+                "q_max joint {}",
+                j + 1
+            );
+            assert!(
+                (env.q_min[j] - min[j]).abs() < 6e-5,
+                "q_min joint {}",
+                j + 1
+            );
         }
         let dq = [2.1315, 2.1315, 2.1315, 2.1315, 2.5578, 2.5578, 2.5578];
         let ddq = [9.8, 7.35, 9.8, 9.8, 9.8, 9.8, 9.8];
@@ -120,7 +124,11 @@ mod tests {
         let edge = [2.6888, 1.7275, 2.8394, -0.1807, 2.7504, 3.7204, 2.8394];
         let expected = [0.557, 0.376, 0.486, 0.228, 1.075, 2.617, 2.126];
         for j in 0..JOINTS {
-            let v = fr3.velocity_curve.as_ref().map(|c| c.upper(j, edge[j])).unwrap();
+            let v = fr3
+                .velocity_curve
+                .as_ref()
+                .map(|c| c.upper(j, edge[j]))
+                .unwrap();
             assert!((v - expected[j]).abs() < 2e-3, "joint {}: {v}", j + 1);
         }
         // Lower curve mirrors it.

@@ -23,7 +23,10 @@ impl BilboConfig {
     /// The limits each arm's controller enforces (100 %): what the verifier checks a trajectory
     /// against before it is accepted for that arm.
     pub fn arm_limits(&self) -> (JointLimits, JointLimits) {
-        (self.arms.left.robot.limits(), self.arms.right.robot.limits())
+        (
+            self.arms.left.robot.limits(),
+            self.arms.right.robot.limits(),
+        )
     }
 
     /// The planner's envelope for (left, right): both the same under `strictest`.

@@ -79,13 +79,17 @@ pub struct VelocityCurve {
 impl VelocityCurve {
     /// Upper velocity limit of joint `j` at position `q` (not yet capped by the box `dq_max`).
     pub fn upper(&self, j: usize, q: f64) -> f64 {
-        let braking = (2.0 * self.ddq_dec[j] * (self.q_max[j] - q)).max(0.0).sqrt();
+        let braking = (2.0 * self.ddq_dec[j] * (self.q_max[j] - q))
+            .max(0.0)
+            .sqrt();
         self.scale * (braking - self.dq_offset[j]).max(0.0)
     }
 
     /// Lower velocity limit of joint `j` at position `q` (a non-positive number).
     pub fn lower(&self, j: usize, q: f64) -> f64 {
-        let braking = (2.0 * self.ddq_dec[j] * (q - self.q_min[j])).max(0.0).sqrt();
+        let braking = (2.0 * self.ddq_dec[j] * (q - self.q_min[j]))
+            .max(0.0)
+            .sqrt();
         self.scale * (self.dq_offset[j] - braking).min(0.0)
     }
 
@@ -183,7 +187,9 @@ impl JointLimits {
 fn fer_limits() -> JointLimits {
     JointLimits {
         name: "fer".into(),
-        q_min: [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],
+        q_min: [
+            -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+        ],
         q_max: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
         dq_max: [2.1750, 2.1750, 2.1750, 2.1750, 2.6100, 2.6100, 2.6100],
         ddq_max: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0],
@@ -204,7 +210,9 @@ fn fr3_2024_limits() -> JointLimits {
         // <position_based_velocity_limits> of the FR3 URDF the robot reports (franka.md §1.3).
         velocity_curve: Some(VelocityCurve {
             q_max: [2.7501, 1.7918, 2.9065, -0.1458, 2.8101, 4.5205, 3.0196],
-            q_min: [-2.7501, -1.7918, -2.9065, -3.0481, -2.8101, 0.54092, -3.0196],
+            q_min: [
+                -2.7501, -1.7918, -2.9065, -3.0481, -2.8101, 0.54092, -3.0196,
+            ],
             dq_offset: [0.30, 0.20, 0.20, 0.30, 0.35, 0.35, 0.35],
             ddq_dec: [6.0, 2.585, 3.5, 4.0, 17.0, 5.5, 17.0],
             scale: 1.0,

@@ -123,10 +123,6 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "planner.opt.max_tau_factor",
         "a factor >= 1",
     )?;
-    check(
-        o.max_iter >= 10,
-        "planner.opt.max_iter",
-        "an integer >= 10",
-    )?;
+    check(o.max_iter >= 10, "planner.opt.max_iter", "an integer >= 10")?;
     Ok(())
 }

@@ -21,13 +21,19 @@ fn embedded_defaults_load_and_validate() {
 #[test]
 fn a_file_changes_only_its_keys_and_overrides_win() {
     let f = file("[planner.opt]\nkernels = 60\n[arms.right]\nrobot = \"fr3-2025\"\n");
-    let l = load(Some(f.path()), &["planner.opt.kernels=70".into(), "planner.method=tau".into()])
-        .unwrap();
+    let l = load(
+        Some(f.path()),
+        &["planner.opt.kernels=70".into(), "planner.method=tau".into()],
+    )
+    .unwrap();
     assert_eq!(l.config.planner.opt.kernels, 70);
     assert_eq!(l.config.planner.opt.width, 4.0);
     assert_eq!(l.config.arms.right.robot, RobotModel::Fr3_2025);
     assert_eq!(l.config.planner.method, Method::Tau);
-    assert_eq!(l.origin_of("arms.right.robot"), f.path().display().to_string());
+    assert_eq!(
+        l.origin_of("arms.right.robot"),
+        f.path().display().to_string()
+    );
     assert!(l.origin_of("planner.opt.kernels").starts_with("--set"));
     assert_eq!(l.origin_of("planner.opt.width"), "embedded defaults");
 }
@@ -37,7 +43,9 @@ fn unknown_key_names_file_and_key() {
     let f = file("[planner.opt]\nkernals = 60\n");
     let err = load(Some(f.path()), &[]).unwrap_err();
     match &err {
-        ConfigError::Value { origin, key, value, .. } => {
+        ConfigError::Value {
+            origin, key, value, ..
+        } => {
             assert_eq!(origin, &f.path().display().to_string());
             assert_eq!(key, "planner.opt.kernals");
             assert_eq!(value, "(unknown key)");

@@ -1,0 +1,523 @@
+//! Verifies a trajectory exactly the way the Franka controller checks a joint-position command
+//! stream (franka.md §1.6): positions inside the limits, and velocity, acceleration and jerk from
+//! backward differences at 1 ms, with the FR3's position-dependent velocity curves.
+//!
+//! The robot is at rest before the first sample and holds the last sample afterwards, so the
+//! differences are taken over the motion padded with three copies of its first sample before it
+//! and three of its last after it: a trajectory that does not start or end at rest shows up as
+//! the acceleration and jerk of that sudden start or stop. FCI additionally requires zero velocity
+//! and acceleration at the end of the motion; that is checked against [`RestTolerance`].
+//!
+//! Comparisons are strict, as FCI's: a value equal to its limit passes, anything above fails.
+
+use bilbo_config::{JOINTS, JointLimits};
+use serde::Serialize;
+
+use crate::trajectory::{DT, Joints};
+
+/// What was out of bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// A position that is not a finite number.
+    NotFinite,
+    /// Position outside [q_min, q_max].
+    Position,
+    /// Backward-difference velocity outside the box or the FR3 curve.
+    Velocity,
+    /// Backward-difference acceleration.
+    Acceleration,
+    /// Backward-difference jerk.
+    Jerk,
+    /// The first sample is not the position the arm is commanded to hold.
+    StartPose,
+    /// Velocity at the last sample not at rest.
+    EndVelocity,
+    /// Acceleration at the last sample not at rest.
+    EndAcceleration,
+}
+
+impl Quantity {
+    /// A stable name for messages and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::NotFinite => "not_finite",
+            Quantity::Position => "position",
+            Quantity::Velocity => "velocity",
+            Quantity::Acceleration => "acceleration",
+            Quantity::Jerk => "jerk",
+            Quantity::StartPose => "start_pose",
+            Quantity::EndVelocity => "end_velocity",
+            Quantity::EndAcceleration => "end_acceleration",
+        }
+    }
+
+    /// The unit of the value.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::NotFinite | Quantity::Position | Quantity::StartPose => "rad",
+            Quantity::Velocity | Quantity::EndVelocity => "rad/s",
+            Quantity::Acceleration | Quantity::EndAcceleration => "rad/s^2",
+            Quantity::Jerk => "rad/s^3",
+        }
+    }
+}
+
+/// The first out-of-bounds value of a trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Violation {
+    /// 1-based joint number.
+    pub joint: usize,
+    /// 0-based sample index of the trajectory (a sample past the end means the stop after it).
+    pub sample: usize,
+    /// What was violated.
+    pub quantity: Quantity,
+    /// The value (signed).
+    pub value: f64,
+    /// The limit it broke (signed: the bound on the side it crossed).
+    pub limit: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "joint {} sample {} (t = {:.3} s): {} {:.6} {} exceeds the limit {:.6}",
+            self.joint,
+            self.sample,
+            self.sample as f64 * DT,
+            self.quantity.name(),
+            self.value,
+            self.quantity.unit(),
+            self.limit
+        )
+    }
+}
+
+/// When the last sample counts as "at rest". FCI wants zero; a sampled trajectory that is at rest
+/// in continuous time still shows a tiny backward-difference velocity and an acceleration of about
+/// `jerk · dt` at its last sample. The hold after the end is checked against the acceleration and
+/// jerk limits anyway; this band catches a trajectory that was cut off while still moving.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RestTolerance {
+    /// Largest |velocity| (rad/s).
+    pub velocity: f64,
+    /// Largest |acceleration| (rad/s²).
+    pub acceleration: f64,
+}
+
+impl Default for RestTolerance {
+    fn default() -> Self {
+        RestTolerance {
+            velocity: 5e-3,
+            acceleration: 0.5,
+        }
+    }
+}
+
+/// Peak |value| / limit per joint (position: the largest fraction of the half-range away from the
+/// range's centre, so 1 means "at a limit").
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Peaks {
+    /// Position.
+    pub position: Joints,
+    /// Velocity (against the box or curve that applied at that sample).
+    pub velocity: Joints,
+    /// Acceleration.
+    pub acceleration: Joints,
+    /// Jerk.
+    pub jerk: Joints,
+}
+
+impl Peaks {
+    /// The largest ratio over all joints and quantities.
+    pub fn max(&self) -> f64 {
+        [self.position, self.velocity, self.acceleration, self.jerk]
+            .iter()
+            .flat_map(|r| r.iter().copied())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The verdict on one trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verification {
+    /// Name of the limits checked against.
+    pub limits: String,
+    /// Samples checked.
+    pub samples: usize,
+    /// The first violation in time (joints in order within a sample), if any.
+    pub first_violation: Option<Violation>,
+    /// How many (sample, joint, quantity) triples violate.
+    pub violations: usize,
+    /// Peak ratios per joint.
+    pub peaks: Peaks,
+}
+
+impl Verification {
+    /// No violation at all.
+    pub fn passed(&self) -> bool {
+        self.first_violation.is_none()
+    }
+}
+
+const PAD: usize = 3;
+
+/// Verifies `positions` (1 kHz) against `limits`. With `start`, the first sample must equal it
+/// to 1e-9 rad (the arm's currently commanded position).
+pub fn verify(
+    positions: &[Joints],
+    limits: &JointLimits,
+    rest: RestTolerance,
+    start: Option<&Joints>,
+) -> Verification {
+    let mut out = Verification {
+        limits: limits.name.clone(),
+        samples: positions.len(),
+        first_violation: None,
+        violations: 0,
+        peaks: Peaks::default(),
+    };
+    let Some(first) = positions.first() else {
+        return out;
+    };
+    let last = positions[positions.len() - 1];
+    let record = |out: &mut Verification, v: Violation| {
+        out.violations += 1;
+        let earlier = match &out.first_violation {
+            None => true,
+            Some(f) => v.sample < f.sample,
+        };
+        if earlier {
+            out.first_violation = Some(v);
+        }
+    };
+
+    if let Some(s) = start {
+        for j in 0..JOINTS {
+            if !((first[j] - s[j]).abs() <= 1e-9) {
+                record(
+                    &mut out,
+                    Violation {
+                        joint: j + 1,
+                        sample: 0,
+                        quantity: Quantity::StartPose,
+                        value: first[j],
+                        limit: s[j],
+                    },
+                );
+            }
+        }
+    }
+
+    let inv_dt = 1.0 / DT;
+    // Padded index p runs over [first; PAD] ++ positions ++ [last; PAD]; p = PAD is sample 0.
+    let n = positions.len();
+    let at = |p: usize| -> &Joints {
+        if p < PAD {
+            first
+        } else if p - PAD < n {
+            &positions[p - PAD]
+        } else {
+            &last
+        }
+    };
+    // History of the last three positions, per joint, as differences are formed.
+    let mut v_prev = [0.0; JOINTS];
+    let mut a_prev = [0.0; JOINTS];
+    for p in PAD..n + 2 * PAD {
+        let q = at(p);
+        let q_prev = at(p - 1);
+        let sample = p - PAD;
+        let in_motion = sample < n;
+        for j in 0..JOINTS {
+            let qj = q[j];
+            if in_motion {
+                if !qj.is_finite() {
+                    record(
+                        &mut out,
+                        Violation {
+                            joint: j + 1,
+                            sample,
+                            quantity: Quantity::NotFinite,
+                            value: qj,
+                            limit: 0.0,
+                        },
+                    );
+                    continue;
+                }
+                let centre = 0.5 * (limits.q_max[j] + limits.q_min[j]);
+                let half = 0.5 * (limits.q_max[j] - limits.q_min[j]);
+                let ratio = (qj - centre).abs() / half;
+                out.peaks.position[j] = out.peaks.position[j].max(ratio);
+                if qj > limits.q_max[j] || qj < limits.q_min[j] {
+                    let limit = if qj > limits.q_max[j] {
+                        limits.q_max[j]
+                    } else {
+                        limits.q_min[j]
+                    };
+                    record(
+                        &mut out,
+                        Violation {
+                            joint: j + 1,
+                            sample,
+                            quantity: Quantity::Position,
+                            value: qj,
+                            limit,
+                        },
+                    );
+                }
+            }
+            let v = (qj - q_prev[j]) * inv_dt;
+            let a = (v - v_prev[j]) * inv_dt;
+            let jerk = (a - a_prev[j]) * inv_dt;
+            v_prev[j] = v;
+            a_prev[j] = a;
+            if !(v.is_finite() && a.is_finite() && jerk.is_finite()) {
+                continue;
+            }
+            // The FR3 curve is evaluated at both the previous and the new commanded position and
+            // the stricter value applies (libfranka evaluates it at the last commanded position).
+            let upper = limits
+                .velocity_upper(j, q_prev[j])
+                .min(limits.velocity_upper(j, qj));
+            let lower = limits
+                .velocity_lower(j, q_prev[j])
+                .max(limits.velocity_lower(j, qj));
+            let bound = if v >= 0.0 { upper } else { lower };
+            if bound.abs() > 0.0 {
+                out.peaks.velocity[j] = out.peaks.velocity[j].max(v / bound);
+            } else if v != 0.0 {
+                out.peaks.velocity[j] = f64::INFINITY;
+            }
+            if v > upper || v < lower {
+                record(
+                    &mut out,
+                    Violation {
+                        joint: j + 1,
+                        sample,
+                        quantity: Quantity::Velocity,
+                        value: v,
+                        limit: bound,
+                    },
+                );
+            }
+            out.peaks.acceleration[j] = out.peaks.acceleration[j].max(a.abs() / limits.ddq_max[j]);
+            if a.abs() > limits.ddq_max[j] {
+                record(
+                    &mut out,
+                    Violation {
+                        joint: j + 1,
+                        sample,
+                        quantity: Quantity::Acceleration,
+                        value: a,
+                        limit: limits.ddq_max[j].copysign(a),
+                    },
+                );
+            }
+            out.peaks.jerk[j] = out.peaks.jerk[j].max(jerk.abs() / limits.dddq_max[j]);
+            if jerk.abs() > limits.dddq_max[j] {
+                record(
+                    &mut out,
+                    Violation {
+                        joint: j + 1,
+                        sample,
+                        quantity: Quantity::Jerk,
+                        value: jerk,
+                        limit: limits.dddq_max[j].copysign(jerk),
+                    },
+                );
+            }
+            if sample + 1 == n {
+                if v.abs() > rest.velocity {
+                    record(
+                        &mut out,
+                        Violation {
+                            joint: j + 1,
+                            sample,
+                            quantity: Quantity::EndVelocity,
+                            value: v,
+                            limit: rest.velocity.copysign(v),
+                        },
+                    );
+                }
+                if a.abs() > rest.acceleration {
+                    record(
+                        &mut out,
+                        Violation {
+                            joint: j + 1,
+                            sample,
+                            quantity: Quantity::EndAcceleration,
+                            value: a,
+                            limit: rest.acceleration.copysign(a),
+                        },
+                    );
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bilbo_config::RobotModel;
+
+    /// A smooth rest-to-rest move of joint `j` by `amp` rad over `secs` seconds
+    /// (minimum-jerk, so velocity, acceleration are zero at both ends).
+    fn min_jerk(j: usize, amp: f64, secs: f64, base: Joints) -> Vec<Joints> {
+        let n = (secs / DT).round() as usize;
+        (0..=n)
+            .map(|k| {
+                let u = k as f64 / n as f64;
+                let s = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+                let mut q = base;
+                q[j] += amp * s;
+                q
+            })
+            .collect()
+    }
+
+    const HOME: Joints = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8];
+
+    #[test]
+    fn smooth_move_passes_and_reports_peaks() {
+        let fer = RobotModel::Fer.limits();
+        let traj = min_jerk(0, 0.5, 2.0, HOME);
+        let v = verify(&traj, &fer, RestTolerance::default(), Some(&HOME));
+        assert!(v.passed(), "{:?}", v.first_violation);
+        // Peak velocity of a minimum-jerk move is 1.875 amp / T.
+        let expected = 1.875 * 0.5 / 2.0 / fer.dq_max[0];
+        assert!(
+            (v.peaks.velocity[0] - expected).abs() < 1e-4,
+            "{}",
+            v.peaks.velocity[0]
+        );
+        assert_eq!(v.peaks.velocity[1], 0.0);
+    }
+
+    #[test]
+    fn too_fast_move_names_joint_sample_quantity_value_and_limit() {
+        let fer = RobotModel::Fer.limits();
+        // 2 rad in 0.5 s: peak 7.5 rad/s (velocity), but acceleration breaks first.
+        let traj = min_jerk(1, 2.0, 0.5, HOME);
+        let v = verify(&traj, &fer, RestTolerance::default(), None);
+        let f = v.first_violation.clone().unwrap();
+        assert_eq!(f.joint, 2);
+        assert_eq!(f.quantity, Quantity::Acceleration);
+        assert!(f.value.abs() > fer.ddq_max[1]);
+        assert_eq!(f.limit, fer.ddq_max[1]);
+        assert!(v.violations > 10);
+        assert!(f.to_string().contains("joint 2"), "{f}");
+    }
+
+    #[test]
+    fn a_step_at_the_start_is_a_jerk_violation() {
+        let fer = RobotModel::Fer.limits();
+        let mut traj = min_jerk(0, 0.2, 1.0, HOME);
+        // Start 1e-4 rad away from rest: a 0.1 rad/s velocity step in one tick.
+        for q in traj.iter_mut() {
+            q[0] += 1e-4;
+        }
+        traj.insert(0, HOME);
+        let v = verify(&traj, &fer, RestTolerance::default(), Some(&HOME));
+        let f = v.first_violation.unwrap();
+        assert_eq!((f.joint, f.sample), (1, 1));
+        assert_eq!(f.quantity, Quantity::Acceleration);
+    }
+
+    #[test]
+    fn wrong_start_pose_is_reported() {
+        let fer = RobotModel::Fer.limits();
+        let traj = min_jerk(0, 0.2, 1.0, HOME);
+        let mut other = HOME;
+        other[3] += 0.01;
+        let v = verify(&traj, &fer, RestTolerance::default(), Some(&other));
+        let f = v.first_violation.unwrap();
+        assert_eq!((f.joint, f.quantity), (4, Quantity::StartPose));
+    }
+
+    #[test]
+    fn stopping_while_moving_is_caught_at_the_end() {
+        let fer = RobotModel::Fer.limits();
+        let mut traj = min_jerk(0, 0.2, 1.0, HOME);
+        traj.truncate(traj.len() / 2);
+        let v = verify(&traj, &fer, RestTolerance::default(), None);
+        let f = v.first_violation.unwrap();
+        assert_eq!(f.sample, traj.len() - 1);
+        assert!(matches!(
+            f.quantity,
+            Quantity::EndVelocity | Quantity::Acceleration
+        ));
+    }
+
+    #[test]
+    fn position_limit_and_nan_are_violations() {
+        let fer = RobotModel::Fer.limits();
+        let mut base = HOME;
+        base[3] = -0.05; // above joint 4's q_max = -0.0698
+        let traj = vec![base; 10];
+        let v = verify(&traj, &fer, RestTolerance::default(), None);
+        let f = v.first_violation.unwrap();
+        assert_eq!((f.joint, f.sample, f.quantity), (4, 0, Quantity::Position));
+        assert_eq!(f.limit, -0.0698);
+
+        let mut traj = vec![HOME; 10];
+        traj[5][2] = f64::NAN;
+        let v = verify(&traj, &fer, RestTolerance::default(), None);
+        let f = v.first_violation.unwrap();
+        assert_eq!((f.joint, f.sample, f.quantity), (3, 5, Quantity::NotFinite));
+    }
+
+    #[test]
+    fn fr3_curve_rejects_fast_motion_near_the_limit_that_the_box_allows() {
+        let fr3 = RobotModel::Fr3.limits();
+        // Joint 2 at 0.94 rad/s, 0.17 rad from the curve's end: inside the box (2.62) but above
+        // the curve (0.73 rad/s there).
+        let mut base = HOME;
+        base[1] = 1.5;
+        let traj = min_jerk(1, 0.25, 0.5, base);
+        let v = verify(&traj, &fr3, RestTolerance::default(), None);
+        let f = v.first_violation.expect("curve violation");
+        assert_eq!((f.joint, f.quantity), (2, Quantity::Velocity));
+        assert!(f.value < fr3.dq_max[1]);
+        // The FER's box alone accepts the same motion.
+        let fer = RobotModel::Fer.limits();
+        let v = verify(&traj, &fer, RestTolerance::default(), None);
+        assert!(v.passed(), "{:?}", v.first_violation);
+    }
+
+    #[test]
+    fn exactly_at_the_limit_passes_just_above_fails() {
+        let mut lim = RobotModel::Fer.limits();
+        lim.dq_max = [1.0; JOINTS];
+        lim.ddq_max = [1e9; JOINTS];
+        lim.dddq_max = [1e15; JOINTS];
+        // Constant 1 rad/s after a step: velocity exactly at the limit.
+        let mut traj: Vec<Joints> = (0..20)
+            .map(|k| {
+                let mut q = HOME;
+                q[0] = k as f64 * 1e-3;
+                q
+            })
+            .collect();
+        let n = traj.len();
+        let last = traj[n - 1];
+        traj.extend(std::iter::repeat_n(last, 3));
+        let rest = RestTolerance {
+            velocity: 10.0,
+            acceleration: 1e9,
+        };
+        let v_max = traj
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]) / DT)
+            .fold(0.0, f64::max);
+        lim.dq_max = [v_max; JOINTS];
+        let v = verify(&traj, &lim, rest, None);
+        assert!(v.passed(), "{:?}", v.first_violation);
+        lim.dq_max = [v_max * (1.0 - 1e-12); JOINTS];
+        let v = verify(&traj, &lim, rest, None);
+        assert_eq!(v.first_violation.unwrap().quantity, Quantity::Velocity);
+    }
+}
