@@ -184,7 +184,8 @@ pub struct ClassicalConfig {
     pub settle_position: f64,
     /// ... and slower than this (rad/s), so the trajectory ends at rest.
     pub settle_velocity: f64,
-    /// Longest rollout (s) before the planner gives up.
+    /// Longest rollout at nominal speed (s) before the planner gives up; a rollout slowed down
+    /// by k may take k times as long.
     pub max_duration: f64,
 }
 

@@ -1,0 +1,877 @@
+//! Opt-DMP (Sidiropoulos, Papageorgiou & Doulgeri 2023) as BILBO used it: the GMP weights of each
+//! joint re-optimised by a QP that stays close to the unconstrained reproduction while respecting
+//! the limits, one QP per joint (the coupled problem is block-diagonal), joints in parallel,
+//! solved with Clarabel.
+//!
+//! Three changes make it exact and fast (dmp.md §8, measured there):
+//! - **Whitening.** Clarabel stalls on the literal QP (Hessian eigenvalues span 1e-8..1e2). With
+//!   the objective's regressor Po = U S Vᵀ and u = T z, T = V (S² + ε)^(−1/2), the Hessian becomes
+//!   the identity and the problem solves in ~15 iterations to the same optimum.
+//! - **Constraint generation.** Few rows are active at the optimum; start from the six endpoint
+//!   equalities, add the worst sample of each run of violations, re-solve until none is left.
+//! - **The execution grid.** By default the constraints are the quantities the Franka controller
+//!   computes — positions and backward-difference velocity, acceleration and jerk at every 1 ms
+//!   sample, including the step in from rest and the stop — plus the FR3's position-dependent
+//!   velocity curve, linearised at each violation (it bounds a convex set, so the cuts converge).
+//!   The paper's formulation (analytic derivatives at M_c points) is available for comparison.
+
+use std::collections::HashSet;
+use std::time::Instant;
+
+use bilbo_config::{
+    ConstraintGrid, ConstraintStrategy, JOINTS, JointLimits, OptConfig, OptObjective,
+};
+use bilbo_trajectory::{DT, JointDemo, JointTrajectory, Joints};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::DmpError;
+use crate::gmp::{GmpBasis, linspace};
+
+/// Ridge of the objective (as the authors' code): keeps the Hessian positive definite.
+const RIDGE: f64 = 1e-8;
+/// Constraint rows aim this far inside each limit, so solver tolerance can never push a sample
+/// over it.
+const INNER: f64 = 1e-6;
+
+/// The GMP fitted to a demonstration: the unconstrained reproduction and the basis to optimise.
+#[derive(Debug, Clone)]
+pub struct OptDmp {
+    /// The basis.
+    pub basis: GmpBasis,
+    /// Unconstrained weights per joint.
+    pub weights: Vec<DVector<f64>>,
+    /// The demonstration's duration (s).
+    pub demo_duration: f64,
+    /// The learned start Wφ(0).
+    pub start: Joints,
+    /// The learned goal Wφ(1).
+    pub goal: Joints,
+}
+
+/// How one joint's QP went.
+#[derive(Debug, Clone, Serialize)]
+pub struct JointSolve {
+    /// 1-based joint.
+    pub joint: usize,
+    /// Final solver status (`Solved` or `AlmostSolved`).
+    pub status: String,
+    /// Constraint-generation rounds (QP solves).
+    pub rounds: usize,
+    /// Inequality rows in the last QP.
+    pub rows: usize,
+    /// Interior-point iterations over all rounds.
+    pub iterations: u32,
+    /// Time spent inside Clarabel (s).
+    pub solver_time: f64,
+}
+
+/// A constrained Opt-DMP trajectory.
+#[derive(Debug, Clone)]
+pub struct OptPlan {
+    /// The trajectory on the 1 kHz grid.
+    pub trajectory: JointTrajectory,
+    /// Duration τ used (s): the demonstration's unless infeasibility lengthened it.
+    pub tau: f64,
+    /// Per-joint solver reports.
+    pub joints: Vec<JointSolve>,
+    /// Max |y − y_unconstrained| per joint at equal phase (rad).
+    pub max_deviation: Joints,
+    /// Non-fatal notes (AlmostSolved, τ lengthened).
+    pub warnings: Vec<String>,
+}
+
+impl OptDmp {
+    /// Fits the GMP basis (N kernels, width factor s_σ) to `demo` by least squares.
+    pub fn fit(demo: &JointDemo, cfg: &OptConfig) -> Result<Self, DmpError> {
+        let n = demo.positions.len();
+        if n < cfg.kernels {
+            return Err(DmpError::Demo(format!(
+                "{n} samples cannot determine {} GMP weights; lower planner.opt.kernels",
+                cfg.kernels
+            )));
+        }
+        let basis = GmpBasis::new(cfg.kernels, cfg.width);
+        let xs = linspace(n);
+        let ys: Vec<DVector<f64>> = (0..JOINTS)
+            .map(|j| DVector::from_iterator(n, demo.positions.iter().map(|r| r[j])))
+            .collect();
+        let weights = basis
+            .fit(&xs, &ys)
+            .ok_or_else(|| DmpError::Demo("the least-squares fit is singular".into()))?;
+        if weights.iter().any(|w| w.iter().any(|v| !v.is_finite())) {
+            return Err(DmpError::Demo("the least-squares fit is not finite".into()));
+        }
+        let phi0 = DVector::from_vec(basis.phi(0.0));
+        let phi1 = DVector::from_vec(basis.phi(1.0));
+        let start = std::array::from_fn(|j| phi0.dot(&weights[j]));
+        let goal = std::array::from_fn(|j| phi1.dot(&weights[j]));
+        Ok(OptDmp {
+            basis,
+            weights,
+            demo_duration: demo.duration(),
+            start,
+            goal,
+        })
+    }
+
+    /// The unconstrained reproduction at duration `tau`, shifted to start at `start`
+    /// (default: the learned start).
+    pub fn unconstrained(&self, tau: f64, start: Option<&Joints>) -> JointTrajectory {
+        let offset = self.offset(start);
+        let n = samples(tau);
+        let mut t = JointTrajectory {
+            positions: vec![[0.0; JOINTS]; n],
+            velocities: vec![[0.0; JOINTS]; n],
+            accelerations: vec![[0.0; JOINTS]; n],
+        };
+        for k in 0..n {
+            let r = self.basis.row(phase(k, n));
+            for j in 0..JOINTS {
+                let w = &self.weights[j];
+                let dot = |v: &[f64]| v.iter().zip(w.iter()).map(|(a, b)| a * b).sum::<f64>();
+                t.positions[k][j] = dot(&r.phi) + offset[j];
+                t.velocities[k][j] = dot(&r.d1) / tau;
+                t.accelerations[k][j] = dot(&r.d2) / (tau * tau);
+            }
+        }
+        t
+    }
+
+    fn offset(&self, start: Option<&Joints>) -> Joints {
+        match start {
+            Some(s) => std::array::from_fn(|j| s[j] - self.start[j]),
+            None => [0.0; JOINTS],
+        }
+    }
+
+    /// Solves the constrained problem against `limits` (the planner envelope) for duration
+    /// `tau` (default: the demonstration's), lengthening τ when the QP is infeasible.
+    pub fn plan(
+        &self,
+        limits: &JointLimits,
+        cfg: &OptConfig,
+        tau: Option<f64>,
+        start: Option<&Joints>,
+    ) -> Result<OptPlan, DmpError> {
+        let nominal = tau.unwrap_or(self.demo_duration);
+        let max_tau = nominal * cfg.max_tau_factor;
+        let offset = self.offset(start);
+        let mut tau = nominal;
+        let mut warnings = Vec::new();
+        loop {
+            let problem = Problem::new(&self.basis, tau, cfg);
+            let results: Vec<Result<(DVector<f64>, JointSolve), DmpError>> = (0..JOINTS)
+                .into_par_iter()
+                .map(|j| problem.solve_joint(j, &self.weights[j], offset[j], limits, cfg))
+                .collect();
+            let infeasible = results.iter().find_map(|r| match r {
+                Err(DmpError::Infeasible { joint, reason, .. }) => Some((*joint, reason.clone())),
+                _ => None,
+            });
+            if let Some((joint, reason)) = infeasible {
+                let next = tau * cfg.tau_growth;
+                if next > max_tau + 1e-9 {
+                    return Err(DmpError::Infeasible { joint, tau, reason });
+                }
+                warnings.push(format!(
+                    "joint {joint} infeasible at tau = {tau:.3} s ({reason}); lengthened to {next:.3} s"
+                ));
+                tau = next;
+                continue;
+            }
+            let mut solved = Vec::with_capacity(JOINTS);
+            for r in results {
+                solved.push(r?);
+            }
+            return Ok(problem.assemble(solved, &self.weights, offset, start, warnings));
+        }
+    }
+}
+
+/// Number of 1 kHz samples of a motion of duration `tau`.
+fn samples(tau: f64) -> usize {
+    (tau / DT).round() as usize + 1
+}
+
+/// Phase of sample k of n (exactly 1 at the last).
+fn phase(k: usize, n: usize) -> f64 {
+    if k + 1 == n {
+        1.0
+    } else {
+        k as f64 / (n - 1) as f64
+    }
+}
+
+/// What a constraint row bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Kind {
+    Position,
+    Velocity,
+    Acceleration,
+    Jerk,
+}
+
+/// The per-τ matrices shared by all joints, in whitened coordinates z (u = T z).
+struct Problem {
+    tau: f64,
+    /// T.
+    whiten: DMatrix<f64>,
+    /// (Po T)ᵀ: maps objective targets to −q_z.
+    objective_t: DMatrix<f64>,
+    /// Po (unwhitened), to evaluate the targets of each joint.
+    objective: DMatrix<f64>,
+    /// Endpoint equality rows (6 × N) in z and which derivative each is.
+    equalities: DMatrix<f64>,
+    /// Candidate rows: positions at every sample (execution) or analytic rows at M_c points.
+    grid: Grid,
+    /// Unwhitened positions on the execution grid (for the deviation report and output).
+    exec_phi: DMatrix<f64>,
+    exec_d1: DMatrix<f64>,
+    exec_d2: DMatrix<f64>,
+}
+
+enum Grid {
+    /// Positions of every 1 kHz sample in z (rows), differenced on demand.
+    Execution { positions: DMatrix<f64> },
+    /// Analytic position and derivatives at M_c phases in z (time derivatives).
+    Points { rows: [DMatrix<f64>; 4] },
+}
+
+impl Problem {
+    fn new(basis: &GmpBasis, tau: f64, cfg: &OptConfig) -> Self {
+        let n = basis.len();
+        let xo = linspace(cfg.objective_points);
+        let (wp, wv) = match cfg.objective {
+            OptObjective::Position => (1.0, 0.0),
+            OptObjective::Velocity => (0.0, 1.0),
+            OptObjective::Blend => (cfg.blend, 1.0 - cfg.blend),
+        };
+        let mut blocks = Vec::new();
+        if wp > 0.0 {
+            blocks.push((wp.sqrt(), 0usize));
+        }
+        if wv > 0.0 {
+            blocks.push((wv.sqrt() / tau, 1usize));
+        }
+        let m_o = xo.len();
+        let mut po = DMatrix::zeros(m_o * blocks.len(), n);
+        for (b, (scale, deriv)) in blocks.iter().enumerate() {
+            for (k, &x) in xo.iter().enumerate() {
+                let r = basis.row(x);
+                let src = if *deriv == 0 { &r.phi } else { &r.d1 };
+                for i in 0..n {
+                    po[(b * m_o + k, i)] = scale * src[i];
+                }
+            }
+        }
+        let svd = po.clone().svd(true, true);
+        let (u, v_t) = match (svd.u, svd.v_t) {
+            (Some(u), Some(v_t)) => (u, v_t),
+            // nalgebra returns both when asked; keep a defined fallback anyway.
+            _ => (DMatrix::identity(po.nrows(), n), DMatrix::identity(n, n)),
+        };
+        let s = svd.singular_values;
+        let mut whiten = v_t.transpose();
+        let mut objective_t = u.transpose();
+        for c in 0..s.len() {
+            let d = (s[c] * s[c] + RIDGE).sqrt();
+            whiten.column_mut(c).scale_mut(1.0 / d);
+            objective_t.row_mut(c).scale_mut(s[c] / d);
+        }
+
+        let r0 = basis.row(0.0);
+        let r1 = basis.row(1.0);
+        let eq_rows: [&Vec<f64>; 6] = [&r0.phi, &r1.phi, &r0.d1, &r1.d1, &r0.d2, &r1.d2];
+        let mut eq = DMatrix::zeros(6, n);
+        for (r, src) in eq_rows.iter().enumerate() {
+            for i in 0..n {
+                eq[(r, i)] = src[i];
+            }
+        }
+        let equalities = eq * &whiten;
+
+        let ns = samples(tau);
+        let mut exec_phi = DMatrix::zeros(ns, n);
+        let mut exec_d1 = DMatrix::zeros(ns, n);
+        let mut exec_d2 = DMatrix::zeros(ns, n);
+        for k in 0..ns {
+            let r = basis.row(phase(k, ns));
+            for i in 0..n {
+                exec_phi[(k, i)] = r.phi[i];
+                exec_d1[(k, i)] = r.d1[i];
+                exec_d2[(k, i)] = r.d2[i];
+            }
+        }
+        let grid = match cfg.constraint_grid {
+            ConstraintGrid::Execution => Grid::Execution {
+                positions: &exec_phi * &whiten,
+            },
+            ConstraintGrid::Points => {
+                let xc = linspace(cfg.constraint_points);
+                let mut rows: [DMatrix<f64>; 4] =
+                    std::array::from_fn(|_| DMatrix::zeros(xc.len(), n));
+                for (k, &x) in xc.iter().enumerate() {
+                    let r = basis.row(x);
+                    for i in 0..n {
+                        rows[0][(k, i)] = r.phi[i];
+                        rows[1][(k, i)] = r.d1[i] / tau;
+                        rows[2][(k, i)] = r.d2[i] / (tau * tau);
+                        rows[3][(k, i)] = r.d3[i] / (tau * tau * tau);
+                    }
+                }
+                Grid::Points {
+                    rows: rows.map(|m| m * &whiten),
+                }
+            }
+        };
+        Problem {
+            tau,
+            whiten,
+            objective_t,
+            objective: po,
+            equalities,
+            grid,
+            exec_phi,
+            exec_d1,
+            exec_d2,
+        }
+    }
+
+    /// Solves joint `j` (0-based) by constraint generation (or all rows at once).
+    fn solve_joint(
+        &self,
+        j: usize,
+        w0: &DVector<f64>,
+        offset: f64,
+        limits: &JointLimits,
+        cfg: &OptConfig,
+    ) -> Result<(DVector<f64>, JointSolve), DmpError> {
+        let targets = &self.objective * w0;
+        let q: Vec<f64> = (-(&self.objective_t * targets)).iter().copied().collect();
+        let phi0 = DVector::from_vec(self.exec_phi.row(0).iter().copied().collect());
+        let start = phi0.dot(w0);
+        let last = self.exec_phi.nrows() - 1;
+        let goal = self.exec_phi.row(last).transpose().dot(w0);
+        let eq_b = [start, goal, 0.0, 0.0, 0.0, 0.0];
+
+        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        let mut seen: HashSet<(Kind, usize, bool)> = HashSet::new();
+        if cfg.strategy == ConstraintStrategy::Dense {
+            self.all_rows(j, offset, limits, cfg, &mut rows);
+        }
+        let mut report = JointSolve {
+            joint: j + 1,
+            status: String::new(),
+            rounds: 0,
+            rows: 0,
+            iterations: 0,
+            solver_time: 0.0,
+        };
+        loop {
+            report.rounds += 1;
+            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, cfg)?;
+            report.iterations += iterations;
+            report.solver_time += time;
+            match status {
+                SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                    return Err(DmpError::Infeasible {
+                        joint: j + 1,
+                        tau: self.tau,
+                        reason: format!("{status:?} with {} rows", rows.len()),
+                    });
+                }
+                other => {
+                    return Err(DmpError::Solver {
+                        joint: j + 1,
+                        status: format!("{other:?}"),
+                        iterations: report.iterations,
+                    });
+                }
+            }
+            report.status = format!("{status:?}");
+            let before = rows.len();
+            let violated = self.add_violations(j, &z, offset, limits, cfg, &mut rows, &mut seen);
+            report.rows = rows.len();
+            if !violated {
+                return Ok((&self.whiten * z, report));
+            }
+            if rows.len() == before || report.rounds >= cfg.max_rounds {
+                return Err(DmpError::NoConvergence {
+                    joint: j + 1,
+                    rounds: report.rounds,
+                });
+            }
+        }
+    }
+
+    /// min ½|z|² + qᵀz  s.t.  E z = e,  G z ≤ h.
+    fn solve_qp(
+        &self,
+        q: &[f64],
+        eq_b: &[f64; 6],
+        rows: &[(Vec<f64>, f64)],
+        cfg: &OptConfig,
+    ) -> Result<(DVector<f64>, SolverStatus, u32, f64), DmpError> {
+        let n = q.len();
+        let m = 6 + rows.len();
+        // Column-major dense A.
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::with_capacity(m * n);
+        let mut nzval = Vec::with_capacity(m * n);
+        colptr.push(0);
+        for c in 0..n {
+            for r in 0..6 {
+                rowval.push(r);
+                nzval.push(self.equalities[(r, c)]);
+            }
+            for (r, (row, _)) in rows.iter().enumerate() {
+                rowval.push(6 + r);
+                nzval.push(row[c]);
+            }
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(m, n, colptr, rowval, nzval);
+        let p = CscMatrix::identity(n);
+        let mut b = Vec::with_capacity(m);
+        b.extend_from_slice(eq_b);
+        b.extend(rows.iter().map(|(_, h)| *h));
+        let mut cones = vec![ZeroConeT(6)];
+        if !rows.is_empty() {
+            cones.push(NonnegativeConeT(rows.len()));
+        }
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(cfg.max_iter)
+            .direct_solve_method("qdldl".to_string())
+            .equilibrate_enable(true)
+            .build()
+            .map_err(|e| DmpError::Solver {
+                joint: 0,
+                status: format!("settings: {e}"),
+                iterations: 0,
+            })?;
+        let started = Instant::now();
+        let mut solver =
+            DefaultSolver::new(&p, q, &a, &b, &cones, settings).map_err(|e| DmpError::Solver {
+                joint: 0,
+                status: format!("setup: {e}"),
+                iterations: 0,
+            })?;
+        solver.solve();
+        let time = started.elapsed().as_secs_f64();
+        let sol = &solver.solution;
+        Ok((
+            DVector::from_vec(sol.x.clone()),
+            sol.status,
+            sol.iterations,
+            time,
+        ))
+    }
+
+    /// Every candidate row (the dense strategy).
+    fn all_rows(
+        &self,
+        j: usize,
+        offset: f64,
+        limits: &JointLimits,
+        cfg: &OptConfig,
+        rows: &mut Vec<(Vec<f64>, f64)>,
+    ) {
+        let bounds = Bounds::of(j, limits);
+        let kinds = kinds(cfg);
+        match &self.grid {
+            Grid::Points { rows: m } => {
+                for kind in kinds {
+                    let mat = &m[kind as usize];
+                    for k in 0..mat.nrows() {
+                        let r: Vec<f64> = mat.row(k).iter().copied().collect();
+                        for upper in [true, false] {
+                            rows.push(bounds.row(kind, &r, upper, offset));
+                        }
+                    }
+                }
+            }
+            Grid::Execution { positions } => {
+                let n = positions.nrows();
+                for kind in kinds {
+                    for p in first_sample(kind)..n + padding(kind) {
+                        let r = difference_row(positions, kind, p);
+                        for upper in [true, false] {
+                            rows.push(bounds.row(kind, &r, upper, offset));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Evaluates z on the grid, adds one row for the worst sample of each run of violations;
+    /// returns whether anything was violated.
+    #[allow(clippy::too_many_arguments)]
+    fn add_violations(
+        &self,
+        j: usize,
+        z: &DVector<f64>,
+        offset: f64,
+        limits: &JointLimits,
+        cfg: &OptConfig,
+        rows: &mut Vec<(Vec<f64>, f64)>,
+        seen: &mut HashSet<(Kind, usize, bool)>,
+    ) -> bool {
+        let bounds = Bounds::of(j, limits);
+        let mut violated = false;
+        match &self.grid {
+            Grid::Points { rows: m } => {
+                for kind in kinds(cfg) {
+                    let mat = &m[kind as usize];
+                    let values = mat * z;
+                    let shift = if kind == Kind::Position { offset } else { 0.0 };
+                    for upper in [true, false] {
+                        let excess = |k: usize| bounds.excess(kind, values[k] + shift, upper);
+                        for k in worst_of_runs(mat.nrows(), excess) {
+                            violated = true;
+                            if seen.insert((kind, k, upper)) {
+                                let r: Vec<f64> = mat.row(k).iter().copied().collect();
+                                rows.push(bounds.row(kind, &r, upper, offset));
+                            }
+                        }
+                    }
+                }
+            }
+            Grid::Execution { positions } => {
+                let y: Vec<f64> = (positions * z).iter().map(|v| v + offset).collect();
+                let n = y.len();
+                let at = |p: isize| y[p.clamp(0, n as isize - 1) as usize];
+                let total = n + 3;
+                let series = |kind: Kind| -> Vec<f64> {
+                    (0..total)
+                        .map(|p| {
+                            let p = p as isize;
+                            match kind {
+                                Kind::Position => at(p),
+                                Kind::Velocity => (at(p) - at(p - 1)) / DT,
+                                Kind::Acceleration => {
+                                    (at(p) - 2.0 * at(p - 1) + at(p - 2)) / (DT * DT)
+                                }
+                                Kind::Jerk => {
+                                    (at(p) - 3.0 * at(p - 1) + 3.0 * at(p - 2) - at(p - 3))
+                                        / (DT * DT * DT)
+                                }
+                            }
+                        })
+                        .collect()
+                };
+                for kind in kinds(cfg) {
+                    let values = series(kind);
+                    let len = if kind == Kind::Position { n } else { total };
+                    for upper in [true, false] {
+                        let excess = |p: usize| {
+                            if kind == Kind::Velocity {
+                                bounds.velocity_excess(
+                                    limits,
+                                    j,
+                                    values[p],
+                                    at(p as isize),
+                                    at(p as isize - 1),
+                                    upper,
+                                )
+                            } else {
+                                bounds.excess(kind, values[p], upper)
+                            }
+                        };
+                        for p in worst_of_runs(len, excess) {
+                            violated = true;
+                            if !seen.insert((kind, p, upper)) && kind != Kind::Velocity {
+                                continue;
+                            }
+                            let r = difference_row(positions, kind, p);
+                            if kind == Kind::Velocity && limits.velocity_curve.is_some() {
+                                let row = bounds.curve_row(
+                                    limits,
+                                    j,
+                                    &r,
+                                    positions,
+                                    p,
+                                    at(p as isize),
+                                    at(p as isize - 1),
+                                    upper,
+                                    offset,
+                                );
+                                rows.push(row);
+                            } else {
+                                rows.push(bounds.row(kind, &r, upper, offset));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        violated
+    }
+
+    fn assemble(
+        &self,
+        solved: Vec<(DVector<f64>, JointSolve)>,
+        w0: &[DVector<f64>],
+        offset: Joints,
+        start: Option<&Joints>,
+        mut warnings: Vec<String>,
+    ) -> OptPlan {
+        let n = self.exec_phi.nrows();
+        let tau = self.tau;
+        let mut t = JointTrajectory {
+            positions: vec![[0.0; JOINTS]; n],
+            velocities: vec![[0.0; JOINTS]; n],
+            accelerations: vec![[0.0; JOINTS]; n],
+        };
+        let mut max_deviation = [0.0; JOINTS];
+        let mut joints = Vec::with_capacity(JOINTS);
+        for (j, (u, report)) in solved.into_iter().enumerate() {
+            let y = &self.exec_phi * &u;
+            let yd = &self.exec_d1 * &u;
+            let ydd = &self.exec_d2 * &u;
+            let y_uc = &self.exec_phi * &w0[j];
+            for k in 0..n {
+                t.positions[k][j] = y[k] + offset[j];
+                t.velocities[k][j] = yd[k] / tau;
+                t.accelerations[k][j] = ydd[k] / (tau * tau);
+                max_deviation[j] = f64::max(max_deviation[j], (y[k] - y_uc[k]).abs());
+            }
+            if report.status != "Solved" {
+                warnings.push(format!("joint {}: solver status {}", j + 1, report.status));
+            }
+            joints.push(report);
+        }
+        // The endpoint equalities hold to solver tolerance (~1e-10 rad); the first sample must
+        // be the commanded start exactly, or the controller rejects the start pose.
+        if let (Some(s), Some(first)) = (start, t.positions.first_mut()) {
+            *first = *s;
+        }
+        OptPlan {
+            trajectory: t,
+            tau,
+            joints,
+            max_deviation,
+            warnings,
+        }
+    }
+}
+
+fn kinds(cfg: &OptConfig) -> Vec<Kind> {
+    let mut k = vec![Kind::Position, Kind::Velocity, Kind::Acceleration];
+    if cfg.jerk {
+        k.push(Kind::Jerk);
+    }
+    k
+}
+
+/// First padded sample at which a backward difference of this order can be non-zero.
+fn first_sample(kind: Kind) -> usize {
+    match kind {
+        Kind::Position => 0,
+        _ => 1,
+    }
+}
+
+/// How many samples past the end the difference still sees motion (the stop).
+fn padding(kind: Kind) -> usize {
+    match kind {
+        Kind::Position => 0,
+        Kind::Velocity => 1,
+        Kind::Acceleration => 2,
+        Kind::Jerk => 3,
+    }
+}
+
+/// The z-row of the backward difference of `kind` at padded sample p (positions clamp to the
+/// first/last sample outside the motion).
+fn difference_row(positions: &DMatrix<f64>, kind: Kind, p: usize) -> Vec<f64> {
+    let n = positions.nrows();
+    let cols = positions.ncols();
+    let coeffs: &[f64] = match kind {
+        Kind::Position => &[1.0],
+        Kind::Velocity => &[1.0, -1.0],
+        Kind::Acceleration => &[1.0, -2.0, 1.0],
+        Kind::Jerk => &[1.0, -3.0, 3.0, -1.0],
+    };
+    let scale = DT.powi(coeffs.len() as i32 - 1);
+    let mut out = vec![0.0; cols];
+    for (back, c) in coeffs.iter().enumerate() {
+        let idx = (p as isize - back as isize).clamp(0, n as isize - 1) as usize;
+        for (o, v) in out.iter_mut().zip(positions.row(idx).iter()) {
+            *o += c * v / scale;
+        }
+    }
+    out
+}
+
+/// Indices of the worst sample in each maximal run of samples with positive excess.
+fn worst_of_runs(len: usize, excess: impl Fn(usize) -> f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut best: Option<(usize, f64)> = None;
+    for k in 0..len {
+        let e = excess(k);
+        if e > 0.0 {
+            if best.is_none_or(|(_, b)| e > b) {
+                best = Some((k, e));
+            }
+        } else if let Some((i, _)) = best.take() {
+            out.push(i);
+        }
+    }
+    if let Some((i, _)) = best {
+        out.push(i);
+    }
+    out
+}
+
+/// One joint's bounds.
+struct Bounds {
+    q_min: f64,
+    q_max: f64,
+    v: f64,
+    a: f64,
+    jerk: f64,
+}
+
+impl Bounds {
+    fn of(j: usize, l: &JointLimits) -> Self {
+        Bounds {
+            q_min: l.q_min[j],
+            q_max: l.q_max[j],
+            v: l.dq_max[j],
+            a: l.ddq_max[j],
+            jerk: l.dddq_max[j],
+        }
+    }
+
+    fn magnitude(&self, kind: Kind) -> f64 {
+        match kind {
+            Kind::Position => 0.5 * (self.q_max - self.q_min),
+            Kind::Velocity => self.v,
+            Kind::Acceleration => self.a,
+            Kind::Jerk => self.jerk,
+        }
+    }
+
+    /// Relative excess of a box-bounded value (positive = violated).
+    fn excess(&self, kind: Kind, value: f64, upper: bool) -> f64 {
+        let bound = match (kind, upper) {
+            (Kind::Position, true) => self.q_max,
+            (Kind::Position, false) => self.q_min,
+            (_, true) => self.magnitude(kind),
+            (_, false) => -self.magnitude(kind),
+        };
+        let e = if upper { value - bound } else { bound - value };
+        e / self.magnitude(kind)
+    }
+
+    /// Excess of a backward-difference velocity against the box and, for the FR3, the curve at
+    /// both positions it spans (as the verifier checks it).
+    fn velocity_excess(
+        &self,
+        limits: &JointLimits,
+        j: usize,
+        v: f64,
+        q: f64,
+        q_prev: f64,
+        upper: bool,
+    ) -> f64 {
+        let e = if upper {
+            v - limits
+                .velocity_upper(j, q)
+                .min(limits.velocity_upper(j, q_prev))
+        } else {
+            limits
+                .velocity_lower(j, q)
+                .max(limits.velocity_lower(j, q_prev))
+                - v
+        };
+        e / self.v
+    }
+
+    /// The scaled row `±r·z ≤ bound` (tightened by INNER), with the position offset folded in.
+    fn row(&self, kind: Kind, r: &[f64], upper: bool, offset: f64) -> (Vec<f64>, f64) {
+        let scale = 1.0 / self.magnitude(kind);
+        let (sign, bound) = match (kind, upper) {
+            (Kind::Position, true) => (1.0, self.q_max - offset - INNER * self.magnitude(kind)),
+            (Kind::Position, false) => {
+                (-1.0, -(self.q_min - offset) - INNER * self.magnitude(kind))
+            }
+            (_, _) => (
+                if upper { 1.0 } else { -1.0 },
+                self.magnitude(kind) * (1.0 - INNER),
+            ),
+        };
+        (r.iter().map(|v| sign * v * scale).collect(), bound * scale)
+    }
+
+    /// A cut for the FR3 velocity curve at padded sample p: the curve linearised at the position
+    /// (of the two the difference spans) where it is strictest, or the box where the box binds.
+    #[allow(clippy::too_many_arguments)]
+    fn curve_row(
+        &self,
+        limits: &JointLimits,
+        j: usize,
+        r: &[f64],
+        positions: &DMatrix<f64>,
+        p: usize,
+        q: f64,
+        q_prev: f64,
+        upper: bool,
+        offset: f64,
+    ) -> (Vec<f64>, f64) {
+        let Some(curve) = limits.velocity_curve.as_ref() else {
+            return self.row(Kind::Velocity, r, upper, offset);
+        };
+        let n = positions.nrows();
+        let (value_at, index) = if upper {
+            if curve.upper(j, q) <= curve.upper(j, q_prev) {
+                (q, p)
+            } else {
+                (q_prev, p.saturating_sub(1))
+            }
+        } else if curve.lower(j, q) >= curve.lower(j, q_prev) {
+            (q, p)
+        } else {
+            (q_prev, p.saturating_sub(1))
+        };
+        let (limit, slope) = if upper {
+            (curve.upper(j, value_at), curve.upper_slope(j, value_at))
+        } else {
+            (curve.lower(j, value_at), curve.lower_slope(j, value_at))
+        };
+        if limit.abs() >= self.v {
+            return self.row(Kind::Velocity, r, upper, offset);
+        }
+        // v ≤ U* + U'(y − y*) with y = P z + offset  →  (r − U' P) z ≤ U* + U'(offset − y*)
+        // (and mirrored for the lower curve: −v ≤ −L* − L'(y − y*)).
+        let pos_row = positions.row(index.min(n - 1));
+        let scale = 1.0 / self.v;
+        let tighten = INNER * self.v;
+        if upper {
+            let row = r
+                .iter()
+                .zip(pos_row.iter())
+                .map(|(a, b)| (a - slope * b) * scale)
+                .collect();
+            let bound = limit + slope * (offset - value_at) - tighten;
+            (row, bound * scale)
+        } else {
+            let row = r
+                .iter()
+                .zip(pos_row.iter())
+                .map(|(a, b)| (-a + slope * b) * scale)
+                .collect();
+            let bound = -limit - slope * (offset - value_at) - tighten;
+            (row, bound * scale)
+        }
+    }
+}

@@ -1,0 +1,245 @@
+//! TC-DMP: temporal coupling of the classical DMP (Dahlin & Karayiannidis 2021) for velocity and
+//! acceleration limits, reproduced in structure from the authors' discrete law (dmp.md §3.3, the
+//! "law-first" order of their MATLAB simulation), and the offline search BILBO did by hand:
+//! raise γ_a until the executed trajectory violates nothing.
+//!
+//! The law only re-times the DMP's path; it bounds velocity exactly and acceleration only when
+//! the bounds are compatible, which is why the result is verified and γ_a searched.
+
+use bilbo_config::{JOINTS, JointLimits, TcConfig};
+use bilbo_trajectory::{DT, JointTrajectory, Quantity, RestTolerance, Verification, verify};
+
+use crate::classical::rollout::stopped;
+use crate::classical::{ClassicalDmp, Rollout, RolloutSample, StopRule};
+use crate::error::DmpError;
+
+/// The law's gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TcParams {
+    /// γ_nom.
+    pub gamma_nominal: f64,
+    /// γ_a.
+    pub gamma_a: f64,
+    /// ε.
+    pub eps: f64,
+}
+
+/// The limits the law enforces: velocity bounds as a function of (joint, position) — constant
+/// for a box, the FR3 curve otherwise — and symmetric acceleration bounds.
+#[derive(Clone, Copy)]
+pub struct TcLimits<'a, const N: usize> {
+    /// (lower ≤ 0, upper ≥ 0) velocity bound of joint j at position q.
+    pub velocity: &'a dyn Fn(usize, f64) -> (f64, f64),
+    /// Acceleration bound per joint.
+    pub acceleration: [f64; N],
+}
+
+impl<const N: usize> std::fmt::Debug for TcLimits<'_, N> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TcLimits")
+            .field("acceleration", &self.acceleration)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Rolls out the temporally coupled DMP until `rule` holds (or `max_duration` passes).
+pub fn rollout_tc<const N: usize>(
+    dmp: &ClassicalDmp<N>,
+    limits: &TcLimits<'_, N>,
+    params: TcParams,
+    rule: StopRule,
+    max_duration: f64,
+) -> Result<Rollout<N>, DmpError> {
+    let tau0 = dmp.tau0;
+    let amax = limits.acceleration;
+    let mut psi = vec![0.0; dmp.kernels.len()];
+    let mut state = dmp.initial_state();
+    let mut tau = tau0;
+    let mut h = dmp.h(&state, &mut psi);
+    let max_steps = (max_duration / DT).ceil() as usize;
+    let mut out = Rollout {
+        samples: Vec::with_capacity((2.0 * tau0 / DT) as usize),
+    };
+    for _ in 0..=max_steps {
+        // 1. Acceleration bounds on the current state: rows A τ̇ + B τ² + C ≤ 0 with
+        //    A = [−z; z], B = [−ā; −ā], C = [h; −h].
+        let mut lo_a = f64::NEG_INFINITY;
+        let mut hi_a = f64::INFINITY;
+        for j in 0..N {
+            for (a, c) in [(-state.z[j], h[j]), (state.z[j], -h[j])] {
+                let bound = -(-amax[j] * tau * tau + c) / a;
+                if a < 0.0 {
+                    lo_a = lo_a.max(bound);
+                } else if a > 0.0 {
+                    hi_a = hi_a.min(bound);
+                }
+            }
+        }
+        // 2. Velocity bound from the Euler prediction (z⁺ does not depend on τ̇).
+        let next = dmp.step(&state, &h, tau, DT);
+        let mut tau_v = f64::NEG_INFINITY;
+        for j in 0..N {
+            let zj = next.z[j];
+            let (lower, upper) = (limits.velocity)(j, next.y[j]);
+            let bound = if zj >= 0.0 { upper } else { -lower };
+            tau_v = tau_v.max(zj.abs() / bound.max(f64::MIN_POSITIVE));
+        }
+        let lo_v = (tau_v - tau) / DT;
+        // 3. Feasibility of the next step's acceleration interval.
+        let h_next = dmp.h(&next, &mut psi);
+        let mut tau_f = f64::NEG_INFINITY;
+        for i in 0..2 * N {
+            let (ai, ci, bi) = row(&next.z, &h_next, &amax, i);
+            if ai >= 0.0 {
+                continue;
+            }
+            for k in 0..2 * N {
+                let (ak, ck, bk) = row(&next.z, &h_next, &amax, k);
+                if ak <= 0.0 {
+                    continue;
+                }
+                let num = ci * ak.abs() + ck * ai.abs();
+                if num > 0.0 {
+                    let den = (bi * ak).abs() + (bk * ai).abs();
+                    tau_f = tau_f.max((num / den).sqrt());
+                }
+            }
+        }
+        let lo_f = (tau_f - tau) / DT;
+        // 4. Never faster than nominal.
+        let lo_nom = (tau0 - tau) / DT;
+        // 5. Nominal law with the capped barrier on the nominal accelerations.
+        let mut sigma = 0.0;
+        for j in 0..N {
+            let ybar = h[j] / (tau * tau * amax[j]);
+            let y2 = ybar * ybar;
+            sigma += y2 / (1.0 - y2).max(params.gamma_a * params.eps);
+        }
+        sigma *= params.gamma_a;
+        let tau_dot0 = params.gamma_nominal * (tau0 - tau) + tau * sigma;
+        // 6. Upper bound first, then the lower bounds win.
+        let tau_dot = tau_dot0.min(hi_a).max(lo_a.max(lo_v).max(lo_f).max(lo_nom));
+
+        let mut yd = [0.0; N];
+        let mut ydd = [0.0; N];
+        for j in 0..N {
+            yd[j] = state.z[j] / tau;
+            ydd[j] = (h[j] - tau_dot * state.z[j]) / (tau * tau);
+        }
+        out.samples.push(RolloutSample {
+            s: state.s,
+            tau,
+            tau_dot,
+            y: state.y,
+            yd,
+            ydd,
+        });
+        if stopped(dmp, &state, tau, rule) {
+            return Ok(out);
+        }
+        // 7. Integrate with the old τ, then update τ.
+        state = next;
+        h = h_next;
+        tau += tau_dot * DT;
+    }
+    Err(DmpError::NotSettled {
+        max_duration,
+        error: dmp.goal_error(&state.y).0,
+    })
+}
+
+/// Row i of (A, C, B) for state z and h: rows 0..N are (−z, h), rows N..2N are (z, −h).
+fn row<const N: usize>(z: &[f64; N], h: &[f64; N], amax: &[f64; N], i: usize) -> (f64, f64, f64) {
+    if i < N {
+        (-z[i], h[i], -amax[i])
+    } else {
+        (z[i - N], -h[i - N], -amax[i - N])
+    }
+}
+
+/// A verified TC-DMP trajectory.
+#[derive(Debug, Clone)]
+pub struct TcPlan {
+    /// The executable trajectory.
+    pub trajectory: JointTrajectory,
+    /// The γ_a that made it pass.
+    pub gamma_a: f64,
+    /// How many γ_a values were tried.
+    pub attempts: usize,
+    /// Largest τ reached (s).
+    pub max_tau: f64,
+    /// The verification against the envelope.
+    pub verification: Verification,
+}
+
+/// The offline search: rolls out with γ_a = `cfg.gamma_a`, `+ gamma_a_step`, ... up to
+/// `gamma_a_max` until the trajectory passes the verifier against `envelope`.
+pub fn plan_tc(
+    dmp: &ClassicalDmp<JOINTS>,
+    envelope: &JointLimits,
+    rest: RestTolerance,
+    cfg: &TcConfig,
+    settle: StopRule,
+    max_duration: f64,
+) -> Result<TcPlan, DmpError> {
+    let velocity =
+        |j: usize, q: f64| (envelope.velocity_lower(j, q), envelope.velocity_upper(j, q));
+    let limits = TcLimits {
+        velocity: &velocity,
+        acceleration: envelope.ddq_max,
+    };
+    let mut gamma_a = cfg.gamma_a;
+    let mut attempts = 0;
+    let mut last = None;
+    while gamma_a <= cfg.gamma_a_max + 1e-12 {
+        attempts += 1;
+        let params = TcParams {
+            gamma_nominal: cfg.gamma_nominal,
+            gamma_a,
+            eps: cfg.eps,
+        };
+        let rollout = rollout_tc(dmp, &limits, params, settle, max_duration)?;
+        let trajectory = rollout.trajectory();
+        let verification = verify(&trajectory.positions, envelope, rest, None);
+        match &verification.first_violation {
+            None => {
+                let max_tau = rollout.samples.iter().map(|s| s.tau).fold(0.0, f64::max);
+                return Ok(TcPlan {
+                    trajectory,
+                    gamma_a,
+                    attempts,
+                    max_tau,
+                    verification,
+                });
+            }
+            Some(v) if v.quantity == Quantity::Position => {
+                return Err(DmpError::Unreachable {
+                    method: "TC-DMP",
+                    reason: "the DMP's path leaves the position limits; re-timing cannot fix that"
+                        .into(),
+                    violation: v.clone(),
+                });
+            }
+            Some(v) => last = Some(v.clone()),
+        }
+        gamma_a += cfg.gamma_a_step;
+    }
+    Err(DmpError::Unreachable {
+        method: "TC-DMP",
+        reason: format!(
+            "no gamma_a in [{}, {}] (step {}) gives an executable trajectory",
+            cfg.gamma_a, cfg.gamma_a_max, cfg.gamma_a_step
+        ),
+        violation: last.unwrap_or_else(|| unreachable_violation()),
+    })
+}
+
+fn unreachable_violation() -> bilbo_trajectory::Violation {
+    bilbo_trajectory::Violation {
+        joint: 0,
+        sample: 0,
+        quantity: Quantity::NotFinite,
+        value: f64::NAN,
+        limit: f64::NAN,
+    }
+}
