@@ -15,6 +15,8 @@ use crate::error::DmpError;
 pub struct TauPlan {
     /// The executable trajectory.
     pub trajectory: JointTrajectory,
+    /// The DMP phase at each sample (to compare paths at equal phase).
+    pub phases: Vec<f64>,
     /// The slow-down factor k = τ/τ0 that passed.
     pub factor: f64,
     /// The closed-form starting factor.
@@ -62,14 +64,15 @@ pub fn plan_tau(
     let mut last = v1.first_violation.clone();
     while factor <= cfg.max_factor {
         attempts += 1;
-        let trajectory =
-            rollout_constant_tau(dmp, factor * dmp.tau0, settle, max_duration * factor)?
-                .trajectory();
+        let rollout =
+            rollout_constant_tau(dmp, factor * dmp.tau0, settle, max_duration * factor)?;
+        let trajectory = rollout.trajectory();
         let verification = verify(&trajectory.positions, envelope, rest, None);
         match &verification.first_violation {
             None => {
                 return Ok(TauPlan {
                     trajectory,
+                    phases: rollout.samples.iter().map(|s| s.s).collect(),
                     factor,
                     initial_factor,
                     attempts,

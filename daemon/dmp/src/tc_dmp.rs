@@ -162,6 +162,8 @@ fn row<const N: usize>(z: &[f64; N], h: &[f64; N], amax: &[f64; N], i: usize) ->
 pub struct TcPlan {
     /// The executable trajectory.
     pub trajectory: JointTrajectory,
+    /// The DMP phase at each sample (to compare paths at equal phase).
+    pub phases: Vec<f64>,
     /// The γ_a that made it pass.
     pub gamma_a: f64,
     /// How many γ_a values were tried.
@@ -206,6 +208,7 @@ pub fn plan_tc(
                 let max_tau = rollout.samples.iter().map(|s| s.tau).fold(0.0, f64::max);
                 return Ok(TcPlan {
                     trajectory,
+                    phases: rollout.samples.iter().map(|s| s.s).collect(),
                     gamma_a,
                     attempts,
                     max_tau,

@@ -1,1 +1,11 @@
-//! being written
+//! The planner: from a demonstration to verified, executable trajectories. Pure library (no IPC,
+//! no threads); the `bilbo-planner` process and `bilboctl plan` are shells around it.
+
+pub mod compare;
+pub mod error;
+pub mod plan;
+pub mod report;
+
+pub use error::PlanError;
+pub use plan::{ArmPlan, plan_joint_demo, rest_tolerance};
+pub use report::PlanReport;

@@ -17,7 +17,8 @@ pub enum StopRule {
         /// Tolerance (rad).
         tolerance: f64,
     },
-    /// At rest near the goal: max |y − g| < `position` and max |ẏ| < `velocity`.
+    /// At rest near the goal, after the phase has passed the demonstration's end:
+    /// max |y − g| < `position` and max |ẏ| < `velocity`.
     Settled {
         /// Position tolerance (rad).
         position: f64,
@@ -77,8 +78,11 @@ pub(crate) fn stopped<const N: usize>(
 ) -> bool {
     match rule {
         StopRule::GoalDistance { tolerance } => dmp.goal_error(&state.y).0 < tolerance,
+        // Only once the phase has passed the demonstration's end: a motion that returns to its
+        // start (g ≈ y0) is "settled" at t = 0 too.
         StopRule::Settled { position, velocity } => {
-            dmp.goal_error(&state.y).1 < position
+            state.s <= (-dmp.alpha_s).exp()
+                && dmp.goal_error(&state.y).1 < position
                 && state.z.iter().all(|z| (z / tau).abs() < velocity)
         }
     }
