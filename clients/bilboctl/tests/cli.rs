@@ -30,7 +30,12 @@ fn write_demo(path: &Path) {
         // sin⁴: starts and ends with zero velocity and acceleration, as a human fling does.
         let bump = (std::f64::consts::PI * u).sin().powi(4);
         let row: Vec<String> = (0..7)
-            .map(|j| format!("{:.12}", base[j] + amp[j] * bump * (1.0 + 0.3 * (3.0 * u + j as f64).sin())))
+            .map(|j| {
+                format!(
+                    "{:.12}",
+                    base[j] + amp[j] * bump * (1.0 + 0.3 * (3.0 * u + j as f64).sin())
+                )
+            })
             .collect();
         out.push_str(&row.join(","));
         out.push('\n');
@@ -63,7 +68,10 @@ fn plan_writes_an_executable_trajectory_for_every_constrained_method() {
             serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
         assert_eq!(json["method"], method);
         assert!(json["duration_s"].as_f64().unwrap() >= 2.0 - 1e-9);
-        assert!(json["envelope"]["passed"].as_bool().unwrap(), "{method}: {json}");
+        assert!(
+            json["envelope"]["passed"].as_bool().unwrap(),
+            "{method}: {json}"
+        );
         for key in ["velocity", "acceleration", "jerk"] {
             assert_eq!(json["envelope"][key].as_array().unwrap().len(), 7);
         }
@@ -81,14 +89,29 @@ fn plan_writes_an_executable_trajectory_for_every_constrained_method() {
     // The unconstrained reproduction is written, but it is not executable.
     let out = dir.path().join("none");
     let o = bilboctl(&[
-        "plan", "--joint-demo", demo.to_str().unwrap(), "--rate", "120", "--method", "none",
-        "--out", out.to_str().unwrap(),
+        "plan",
+        "--joint-demo",
+        demo.to_str().unwrap(),
+        "--rate",
+        "120",
+        "--method",
+        "none",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let o = bilboctl(&["verify", out.join("trajectory.csv").to_str().unwrap(), "--robot", "fer"]);
+    let o = bilboctl(&[
+        "verify",
+        out.join("trajectory.csv").to_str().unwrap(),
+        "--robot",
+        "fer",
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let msg = text(&o);
-    assert!(msg.contains("joint ") && msg.contains("sample ") && msg.contains("exceeds"), "{msg}");
+    assert!(
+        msg.contains("joint ") && msg.contains("sample ") && msg.contains("exceeds"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -97,8 +120,15 @@ fn bad_input_is_exit_2_with_file_line_and_column() {
     let demo = dir.path().join("bad.csv");
     std::fs::write(&demo, "0,0,0,-2,0,1.9,0.8\n0,0,0,-2,x,1.9,0.8\n").unwrap();
     let o = bilboctl(&[
-        "plan", "--joint-demo", demo.to_str().unwrap(), "--rate", "120", "--method", "opt",
-        "--out", dir.path().join("o").to_str().unwrap(),
+        "plan",
+        "--joint-demo",
+        demo.to_str().unwrap(),
+        "--rate",
+        "120",
+        "--method",
+        "opt",
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("bad.csv:2:5"), "{}", text(&o));
@@ -120,7 +150,10 @@ fn config_check_names_the_bad_key() {
     let o = bilboctl(&["config", "check", "--config", f.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let msg = text(&o);
-    assert!(msg.contains("planner.opt.kernels") && msg.contains("c.toml"), "{msg}");
+    assert!(
+        msg.contains("planner.opt.kernels") && msg.contains("c.toml"),
+        "{msg}"
+    );
     let o = bilboctl(&["config", "check"]);
     assert!(o.status.success(), "{}", text(&o));
     let o = bilboctl(&["config", "show", "--set", "limits.margin=0.9"]);
@@ -141,8 +174,15 @@ fn an_infeasible_plan_is_exit_1_with_the_reason() {
     std::fs::write(&demo, s).unwrap();
     for method in ["tau", "opt"] {
         let o = bilboctl(&[
-            "plan", "--joint-demo", demo.to_str().unwrap(), "--rate", "120", "--method", method,
-            "--out", dir.path().join(method).to_str().unwrap(),
+            "plan",
+            "--joint-demo",
+            demo.to_str().unwrap(),
+            "--rate",
+            "120",
+            "--method",
+            method,
+            "--out",
+            dir.path().join(method).to_str().unwrap(),
         ]);
         assert_eq!(o.status.code(), Some(1), "{method}: {}", text(&o));
         assert!(text(&o).contains("joint 4"), "{method}: {}", text(&o));

@@ -64,8 +64,7 @@ pub fn plan_tau(
     let mut last = v1.first_violation.clone();
     while factor <= cfg.max_factor {
         attempts += 1;
-        let rollout =
-            rollout_constant_tau(dmp, factor * dmp.tau0, settle, max_duration * factor)?;
+        let rollout = rollout_constant_tau(dmp, factor * dmp.tau0, settle, max_duration * factor)?;
         let trajectory = rollout.trajectory();
         let verification = verify(&trajectory.positions, envelope, rest, None);
         match &verification.first_violation {

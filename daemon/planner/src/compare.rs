@@ -23,7 +23,11 @@ pub fn deviation_at_equal_phase(a: &[Joints], pa: &[f64], b: &[Joints], pb: &[f6
             b[i]
         } else {
             let span = pb[i + 1] - pb[i];
-            let w = if span != 0.0 { (phase - pb[i]) / span } else { 0.0 };
+            let w = if span != 0.0 {
+                (phase - pb[i]) / span
+            } else {
+                0.0
+            };
             let w = w.clamp(0.0, 1.0);
             std::array::from_fn(|j| b[i][j] + w * (b[i + 1][j] - b[i][j]))
         };

@@ -61,7 +61,13 @@ pub fn plan_joint_demo(
             let unconstrained = dmp.unconstrained(dmp.demo_duration, None);
             let rmse = rmse_vs_demo(&unconstrained.positions, demo);
             if method == Method::None {
-                (unconstrained, [0.0; JOINTS], rmse, "n/a".to_string(), json!({}))
+                (
+                    unconstrained,
+                    [0.0; JOINTS],
+                    rmse,
+                    "n/a".to_string(),
+                    json!({}),
+                )
             } else {
                 let t = Instant::now();
                 let plan = dmp.plan(&envelope, &config.planner.opt, None, None)?;
@@ -93,7 +99,14 @@ pub fn plan_joint_demo(
             let rmse = rmse_vs_demo(&nominal_traj.positions, demo);
             let t = Instant::now();
             let (traj, phases, details) = if method == Method::Tau {
-                let p = plan_tau(&dmp, &envelope, rest, &config.planner.tau, settle, classical.max_duration)?;
+                let p = plan_tau(
+                    &dmp,
+                    &envelope,
+                    rest,
+                    &config.planner.tau,
+                    settle,
+                    classical.max_duration,
+                )?;
                 let d = json!({
                     "tau_factor": p.factor,
                     "initial_factor": p.initial_factor,
@@ -102,7 +115,14 @@ pub fn plan_joint_demo(
                 });
                 (p.trajectory, p.phases, d)
             } else {
-                let p = plan_tc(&dmp, &envelope, rest, &config.planner.tc, settle, classical.max_duration)?;
+                let p = plan_tc(
+                    &dmp,
+                    &envelope,
+                    rest,
+                    &config.planner.tc,
+                    settle,
+                    classical.max_duration,
+                )?;
                 let d = json!({
                     "gamma_a": p.gamma_a,
                     "attempts": p.attempts,
@@ -112,8 +132,12 @@ pub fn plan_joint_demo(
                 (p.trajectory, p.phases, d)
             };
             timings.solve_ms = ms(t);
-            let deviation =
-                deviation_at_equal_phase(&traj.positions, &phases, &nominal_traj.positions, &nominal_phases);
+            let deviation = deviation_at_equal_phase(
+                &traj.positions,
+                &phases,
+                &nominal_traj.positions,
+                &nominal_phases,
+            );
             (traj, deviation, rmse, "n/a".to_string(), details)
         }
     };
