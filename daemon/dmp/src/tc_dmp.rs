@@ -60,7 +60,7 @@ pub fn rollout_tc<const N: usize>(
     let mut out = Rollout {
         samples: Vec::with_capacity((2.0 * tau0 / DT) as usize),
     };
-    for _ in 0..=max_steps {
+    for step in 0..=max_steps {
         // 1. Acceleration bounds on the current state: rows A τ̇ + B τ² + C ≤ 0 with
         //    A = [−z; z], B = [−ā; −ā], C = [h; −h].
         let mut lo_a = f64::NEG_INFINITY;
@@ -134,7 +134,7 @@ pub fn rollout_tc<const N: usize>(
             yd,
             ydd,
         });
-        if stopped(dmp, &state, tau, rule) {
+        if stopped(dmp, &state, tau, rule, step) {
             return Ok(out);
         }
         // 7. Integrate with the old τ, then update τ.

@@ -175,11 +175,18 @@ impl<const N: usize> ClassicalDmp<N> {
 
     /// h(X) = K(g − y) − D z + f(s) per joint; `psi` is scratch of `kernels.len()`.
     pub fn h(&self, state: &DmpState<N>, psi: &mut [f64]) -> [f64; N] {
-        self.kernels.activations(state.s, psi);
+        let window = self.kernels.window(state.s);
+        let psi = &mut psi[window.clone()];
+        for (p, i) in psi.iter_mut().zip(window.clone()) {
+            let d = state.s - self.kernels.centres[i];
+            let w = self.kernels.widths[i];
+            *p = (-d * d / (2.0 * w * w)).exp();
+        }
         let sum: f64 = psi.iter().sum::<f64>().max(ACTIVATION_FLOOR);
         let mut out = [0.0; N];
         for (j, o) in out.iter_mut().enumerate() {
-            let weighted: f64 = psi.iter().zip(&self.weights[j]).map(|(p, w)| p * w).sum();
+            let weights = &self.weights[j][window.clone()];
+            let weighted: f64 = psi.iter().zip(weights).map(|(p, w)| p * w).sum();
             let f = weighted / sum * state.s * self.scale[j];
             *o = self.stiffness * (self.goal[j] - state.y[j]) - self.damping * state.z[j] + f;
         }

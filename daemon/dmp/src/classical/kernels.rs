@@ -41,4 +41,27 @@ impl Kernels {
             *o = (-d * d / (2.0 * w * w)).exp();
         }
     }
+
+    /// The kernels whose activation at `s` exceeds e^−40 ≈ 4e−18 (everything else is below the
+    /// rounding of the weighted sum), as an index range. Rollouts only evaluate these, which
+    /// makes a step cost ~20 exponentials instead of H.
+    pub fn window(&self, s: f64) -> std::ops::Range<usize> {
+        const CUTOFF: f64 = 40.0;
+        let n = self.centres.len();
+        // Centres decrease with the index: find the first centre below s.
+        let split = self.centres.partition_point(|c| *c > s);
+        let live = |i: usize| {
+            let d = s - self.centres[i];
+            d * d / (2.0 * self.widths[i] * self.widths[i]) < CUTOFF
+        };
+        let mut lo = split;
+        while lo > 0 && live(lo - 1) {
+            lo -= 1;
+        }
+        let mut hi = split;
+        while hi < n && live(hi) {
+            hi += 1;
+        }
+        lo..hi
+    }
 }

@@ -17,6 +17,11 @@ pub enum StopRule {
         /// Tolerance (rad).
         tolerance: f64,
     },
+    /// At a fixed time (BILBO's tau-DMP truncates at k·τ_demo); not at rest in general.
+    AtTime {
+        /// Duration (s).
+        seconds: f64,
+    },
     /// At rest near the goal, after the phase has passed the demonstration's end:
     /// max |y − g| < `position` and max |ẏ| < `velocity`.
     Settled {
@@ -75,8 +80,10 @@ pub(crate) fn stopped<const N: usize>(
     state: &DmpState<N>,
     tau: f64,
     rule: StopRule,
+    step: usize,
 ) -> bool {
     match rule {
+        StopRule::AtTime { seconds } => step as f64 * DT >= seconds - 0.5 * DT,
         StopRule::GoalDistance { tolerance } => dmp.goal_error(&state.y).0 < tolerance,
         // Only once the phase has passed the demonstration's end: a motion that returns to its
         // start (g ≈ y0) is "settled" at t = 0 too.
@@ -101,7 +108,7 @@ pub fn rollout_constant_tau<const N: usize>(
     let mut out = Rollout {
         samples: Vec::with_capacity((tau / DT) as usize + 1),
     };
-    for _ in 0..=max_steps {
+    for step in 0..=max_steps {
         let h = dmp.h(&state, &mut psi);
         let mut yd = [0.0; N];
         let mut ydd = [0.0; N];
@@ -117,7 +124,7 @@ pub fn rollout_constant_tau<const N: usize>(
             yd,
             ydd,
         });
-        if stopped(dmp, &state, tau, rule) {
+        if stopped(dmp, &state, tau, rule, step) {
             return Ok(out);
         }
         state = dmp.step(&state, &h, tau, DT);
