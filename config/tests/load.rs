@@ -1,3 +1,5 @@
+#![allow(clippy::unwrap_used)]
+
 use std::io::Write;
 
 use bilbo_config::{ConfigError, Method, RobotModel, load};

@@ -14,6 +14,7 @@ use bilbo_trajectory::{JointDemo, JointTrajectory, Joints, RestTolerance, Verifi
 pub const MIRRORED: [usize; 4] = [0, 2, 4, 6];
 
 /// Everything the workloads need, loaded once.
+#[derive(Debug)]
 pub struct Inputs {
     /// The BILBO joint demo at 120 Hz (601 samples, 5 s): the left arm.
     pub left: JointDemo,

@@ -233,7 +233,7 @@ pub fn plan_tc(
             "no gamma_a in [{}, {}] (step {}) gives an executable trajectory",
             cfg.gamma_a, cfg.gamma_a_max, cfg.gamma_a_step
         ),
-        violation: last.unwrap_or_else(|| unreachable_violation()),
+        violation: last.unwrap_or_else(unreachable_violation),
     })
 }
 

@@ -3,6 +3,7 @@
 //! compare with their OSQP output `A_Opt_DMP_joint*` (joints 1, 3, 5, 7 sign-flipped there).
 //! Then the default (execution-grid) formulation must pass the FCI-exact verifier where theirs
 //! fails at the 98 % margin.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! Golden tests: our classical DMP and TC law against the outputs of Dahlin & Karayiannidis' own
 //! Python code (`../shared/data/tc-dmp-golden`, law-first order = dmp.md §3.3).
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,6 +1,7 @@
 //! The paper's comparison on the real BILBO demonstration (120 Hz joint demo of bag A): tau-DMP,
 //! TC-DMP and Opt-DMP — duration, slow-down and peaks — and, for fairness, each method's
 //! unconstrained reproduction against the demonstration.
+#![allow(clippy::unwrap_used)]
 
 use bilbo_config::Method;
 use bilbo_planner::plan_joint_demo;

@@ -2,6 +2,7 @@
 //! their start (g ≈ y0) — every method either produces a trajectory that passes the verifier
 //! against the envelope and both arms' own limits, or fails with an error. Never a silent
 //! violation.
+#![allow(clippy::unwrap_used)]
 
 use bilbo_config::{BilboConfig, JOINTS, Method, RobotModel};
 use bilbo_planner::{PlanError, plan_joint_demo, rest_tolerance};

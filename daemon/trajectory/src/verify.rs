@@ -195,7 +195,8 @@ pub fn verify(
 
     if let Some(s) = start {
         for j in 0..JOINTS {
-            if !((first[j] - s[j]).abs() <= 1e-9) {
+            let gap = (first[j] - s[j]).abs();
+            if gap.is_nan() || gap > 1e-9 {
                 record(
                     &mut out,
                     Violation {
