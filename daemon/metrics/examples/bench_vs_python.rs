@@ -48,26 +48,51 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median per-frame time (µs) over batches of all frames, for at least `budget`.
-fn time_rust(frames: &[Vec<[f64; 3]>], bag: &BagProfile, budget: Duration) -> (f64, usize) {
+/// CPU time of this thread (ns) from the scheduler, if the kernel exposes it. On a shared,
+/// loaded machine wall time includes the time other processes hold the CPU; this does not.
+fn thread_cpu_ns() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+/// Per-frame times: median wall µs, median CPU µs (if available), frames computed.
+struct Timing {
+    wall_us: f64,
+    cpu_us: Option<f64>,
+    frames: usize,
+}
+
+/// Medians over batches of whole passes over the frames, for at least `budget`. A batch lasts
+/// about 50 ms, because the scheduler's CPU-time counter only advances at context switches and
+/// ticks (1–4 ms).
+fn time_rust(frames: &[Vec<[f64; 3]>], bag: &BagProfile, budget: Duration) -> Timing {
     let cfg = MetricsConfig::default();
-    for f in frames {
-        black_box(compute_metrics(f, bag, &cfg).unwrap());
-    }
-    let mut samples = Vec::new();
-    let start = Instant::now();
-    while start.elapsed() < budget {
-        // Batches of 10 passes keep the timer overhead out of a ~20 µs measurement.
-        let t0 = Instant::now();
-        for _ in 0..10 {
-            for f in frames {
-                black_box(compute_metrics(black_box(f), bag, &cfg).unwrap());
-            }
+    let pass = || {
+        for f in frames {
+            black_box(compute_metrics(black_box(f), bag, &cfg).unwrap());
         }
-        samples.push(t0.elapsed().as_secs_f64() * 1e6 / (10 * frames.len()) as f64);
+    };
+    let t0 = Instant::now();
+    pass();
+    let passes = (0.05 / t0.elapsed().as_secs_f64()).ceil().max(1.0) as usize;
+    let per_batch = (passes * frames.len()) as f64;
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    let start = Instant::now();
+    while start.elapsed() < budget || wall.len() < 5 {
+        let (t0, c0) = (Instant::now(), thread_cpu_ns());
+        for _ in 0..passes {
+            pass();
+        }
+        wall.push(t0.elapsed().as_secs_f64() * 1e6 / per_batch);
+        if let (Some(c0), Some(c1)) = (c0, thread_cpu_ns()) {
+            cpu.push((c1 - c0) / 1e3 / per_batch);
+        }
     }
-    let n = samples.len() * 10 * frames.len();
-    (median(samples), n)
+    Timing {
+        frames: wall.len() * passes * frames.len(),
+        wall_us: median(wall),
+        cpu_us: (!cpu.is_empty()).then(|| median(cpu)),
+    }
 }
 
 fn main() {
@@ -110,20 +135,31 @@ fn main() {
         }
     };
 
+    println!("per-frame medians, µs: wall (thread CPU) [frames timed]");
     println!(
-        "markers | rust median µs/frame (frames) | python median µs/frame (frames) | python/rust"
+        "{:>7} | {:>28} | {:>28} | python/rust wall (cpu)",
+        "markers", "rust", "python"
     );
-    for ((n, _), (r_us, r_n)) in SETS.iter().zip(&rust) {
+    let fmt_cpu = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:.1}"));
+    for ((n, _), r) in SETS.iter().zip(&rust) {
+        let rust_col = format!("{:.1} ({}) [{}]", r.wall_us, fmt_cpu(r.cpu_us), r.frames);
         let p = py.as_ref().map(|v| &v[n.to_string()]);
-        match p.and_then(|p| Some((p["per_frame_us_median"].as_f64()?, p["repeats"].as_u64()?))) {
-            Some((p_us, p_n)) => println!(
-                "{n:>7} | {r_us:>12.1} ({r_n:>8}) | {p_us:>14.1} ({p_n:>6}) | {:>8.1}x",
-                p_us / r_us
-            ),
-            None => println!(
-                "{n:>7} | {r_us:>12.1} ({r_n:>8}) | {:>14} | {:>9}",
-                "n/a", "n/a"
-            ),
+        let wall = p.and_then(|p| p["per_frame_us_median"].as_f64());
+        let cpu = p.and_then(|p| p["per_frame_cpu_us_median"].as_f64());
+        let repeats = p.and_then(|p| p["repeats"].as_u64());
+        match (wall, repeats) {
+            (Some(w), Some(k)) => {
+                let cpu_ratio = match (cpu, r.cpu_us) {
+                    (Some(pc), Some(rc)) => format!("{:.1}x", pc / rc),
+                    _ => "n/a".into(),
+                };
+                let py_col = format!("{w:.1} ({}) [{k}]", fmt_cpu(cpu));
+                println!(
+                    "{n:>7} | {rust_col:>28} | {py_col:>28} | {:.1}x ({cpu_ratio})",
+                    w / r.wall_us
+                );
+            }
+            _ => println!("{n:>7} | {rust_col:>28} | {:>28} | n/a", "n/a"),
         }
     }
 }

@@ -12,11 +12,14 @@ pub(crate) fn median(values: &mut [f64]) -> Option<f64> {
     if n == 0 {
         return None;
     }
-    values.sort_unstable_by(f64::total_cmp);
+    // Partial selection (as numpy's partition-based median): O(n) instead of a full sort.
+    let (below, mid, _) = values.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let mid = *mid;
     if n % 2 == 1 {
-        Some(values[n / 2])
+        Some(mid)
     } else {
-        Some((values[n / 2 - 1] + values[n / 2]) / 2.0)
+        let lower = below.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Some((lower + mid) / 2.0)
     }
 }
 

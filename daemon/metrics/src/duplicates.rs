@@ -9,20 +9,45 @@ fn dist2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
 }
 
+/// Every pair (j, i) with j < i closer than `radius`, by sort-and-sweep along x: only points
+/// within `radius` in x can be closer than `radius`, so after sorting by x each point is compared
+/// with a handful of neighbours instead of all n (n² / 2 distances dominated the frame time at
+/// 300 markers). Exactly the pairs a full double loop would find.
+fn close_pairs(points: &[[f64; 3]], radius: f64) -> Vec<(usize, usize)> {
+    let r2 = radius * radius;
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_unstable_by(|&a, &b| points[a][0].total_cmp(&points[b][0]));
+    let mut pairs = Vec::new();
+    for (k, &a) in order.iter().enumerate() {
+        for &b in &order[k + 1..] {
+            if points[b][0] - points[a][0] >= radius {
+                break;
+            }
+            if dist2(&points[a], &points[b]) < r2 {
+                pairs.push((a.min(b), a.max(b)));
+            }
+        }
+    }
+    pairs
+}
+
 /// BILBO's rule (perception.md §8 step 3): drop point i if any *earlier* point j < i of the
 /// input — dropped or not — is closer than `threshold`. A chain a–b–c with 0.7 mm steps therefore
 /// loses both b and c, although a and c are 1.4 mm apart. Returns the kept points (in order) and
 /// the number dropped.
 pub(crate) fn drop_close_to_earlier(points: &[[f64; 3]], threshold: f64) -> (Vec<[f64; 3]>, usize) {
-    let t2 = threshold * threshold;
+    let mut dropped = vec![false; points.len()];
+    for (_, later) in close_pairs(points, threshold) {
+        dropped[later] = true;
+    }
     let kept: Vec<[f64; 3]> = points
         .iter()
-        .enumerate()
-        .filter(|(i, p)| !points[..*i].iter().any(|q| dist2(p, q) < t2))
-        .map(|(_, p)| *p)
+        .zip(&dropped)
+        .filter(|(_, d)| !**d)
+        .map(|(p, _)| *p)
         .collect();
-    let dropped = points.len() - kept.len();
-    (kept, dropped)
+    let n_dropped = points.len() - kept.len();
+    (kept, n_dropped)
 }
 
 /// Union-find with path halving and union by size.
@@ -66,14 +91,9 @@ impl DisjointSets {
 /// member. Returns the merged points and how many points were merged away.
 pub(crate) fn merge_union_find(points: &[[f64; 3]], radius: f64) -> (Vec<[f64; 3]>, usize) {
     let n = points.len();
-    let r2 = radius * radius;
     let mut sets = DisjointSets::new(n);
-    for i in 0..n {
-        for j in 0..i {
-            if dist2(&points[i], &points[j]) < r2 {
-                sets.union(i, j);
-            }
-        }
+    for (j, i) in close_pairs(points, radius) {
+        sets.union(i, j);
     }
     let mut group_of_root = vec![usize::MAX; n];
     let mut sums: Vec<([f64; 3], usize)> = Vec::new();
@@ -116,6 +136,34 @@ mod tests {
             kept,
             vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.0013, 0.0]]
         );
+    }
+
+    #[test]
+    fn sweep_finds_exactly_the_brute_force_pairs() {
+        // A deterministic cloud with many near pairs (1 mm grid with jitter).
+        let pts: Vec<[f64; 3]> = (0..400)
+            .map(|i| {
+                let f = i as f64;
+                [
+                    (f * 0.37).fract() * 0.01,
+                    (f * 0.61).fract() * 0.01,
+                    (f * 0.83).fract() * 0.004,
+                ]
+            })
+            .collect();
+        let mut brute = Vec::new();
+        for i in 0..pts.len() {
+            for j in 0..i {
+                if dist2(&pts[i], &pts[j]) < 0.001 * 0.001 {
+                    brute.push((j, i));
+                }
+            }
+        }
+        let mut swept = close_pairs(&pts, 0.001);
+        swept.sort_unstable();
+        brute.sort_unstable();
+        assert!(!brute.is_empty());
+        assert_eq!(swept, brute);
     }
 
     #[test]
