@@ -55,7 +55,7 @@ pub struct BagMetrics {
     pub volume_l: Option<f64>,
     /// Convex-hull area of the projected rim, A_CH (cm²); 0 if degenerate.
     pub area_ch_cm2: Option<f64>,
-    /// alpha = k·A_CH[cm²] + b (1/m).
+    /// `alpha = k·A_CH[cm²] + b` (1/m).
     pub alpha: Option<f64>,
     /// Alpha-shape area A_alpha (cm²), alphashape-1.3.1 semantics.
     pub area_alpha_cm2: Option<f64>,

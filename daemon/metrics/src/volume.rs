@@ -33,12 +33,17 @@ pub(crate) fn hull_volume_m3(points: &[[f64; 3]]) -> Result<f64, NoVolume> {
         .iter()
         .map(|p| Vector::new(p[0] - c[0], p[1] - c[1], p[2] - c[2]))
         .collect();
-    let (vertices, triangles) = match try_convex_hull(&centred) {
-        Ok(hull) => hull,
-        Err(ConvexHullError::MissingSupportPoint | ConvexHullError::IncompleteInput) => {
+    // parry's quickhull still contains internal `assert!`s on its topology bookkeeping (e.g.
+    // "not overwriting a valid link") that float rounding could in principle reach on a
+    // pathological cloud. No test or fuzz run has hit one, but the perception process must keep
+    // publishing, so a panic in there is caught and reported like any other hull failure (the
+    // panic hook still prints it to stderr, which is what we want to see in the logs).
+    let (vertices, triangles) = match std::panic::catch_unwind(|| try_convex_hull(&centred)) {
+        Ok(Ok(hull)) => hull,
+        Ok(Err(ConvexHullError::MissingSupportPoint | ConvexHullError::IncompleteInput)) => {
             return Err(NoVolume::Flat);
         }
-        Err(_) => return Err(NoVolume::AlgorithmError),
+        Ok(Err(_)) | Err(_) => return Err(NoVolume::AlgorithmError),
     };
     let mut six_v = 0.0;
     for t in &triangles {
