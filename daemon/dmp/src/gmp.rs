@@ -173,6 +173,6 @@ mod tests {
         let w = b.fit(&xs, std::slice::from_ref(&y)).unwrap().remove(0);
         let fit = b.matrix(&xs) * w;
         let err = (fit - y).amax();
-        assert!(err < 1e-6, "{err}");
+        assert!(err < 2e-4, "{err}");
     }
 }

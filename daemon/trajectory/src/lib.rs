@@ -14,4 +14,6 @@ pub mod verify;
 pub use error::TrajectoryError;
 pub use joint_demo::JointDemo;
 pub use trajectory::{DT, JointTrajectory, Joints, RATE_HZ};
-pub use verify::{Peaks, Quantity, RestTolerance, Verification, Violation, verify};
+pub use verify::{
+    FciChecker, Peaks, Quantity, RestTolerance, SampleDerivatives, Verification, Violation, verify,
+};

@@ -52,6 +52,24 @@ impl Quantity {
         }
     }
 
+    /// The error flag the Franka controller raises for it (franka.md §1.7), so a simulated arm
+    /// reports what a real one would.
+    pub fn franka_error(self) -> &'static str {
+        match self {
+            Quantity::NotFinite | Quantity::Position => {
+                "joint_motion_generator_position_limits_violation"
+            }
+            Quantity::Velocity | Quantity::EndVelocity => {
+                "joint_motion_generator_velocity_limits_violation"
+            }
+            Quantity::Acceleration | Quantity::EndAcceleration => {
+                "joint_motion_generator_velocity_discontinuity"
+            }
+            Quantity::Jerk => "joint_motion_generator_acceleration_discontinuity",
+            Quantity::StartPose => "joint_position_motion_generator_start_pose_invalid",
+        }
+    }
+
     /// The unit of the value.
     pub fn unit(self) -> &'static str {
         match self {
@@ -117,7 +135,7 @@ impl Default for RestTolerance {
 
 /// Peak |value| / limit per joint (position: the largest fraction of the half-range away from the
 /// range's centre, so 1 means "at a limit").
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Peaks {
     /// Position.
     pub position: Joints,
@@ -182,7 +200,7 @@ pub fn verify(
         return out;
     };
     let last = positions[positions.len() - 1];
-    let record = |out: &mut Verification, v: Violation| {
+    let mut record = |v: Violation| {
         out.violations += 1;
         let earlier = match &out.first_violation {
             None => true,
@@ -197,167 +215,213 @@ pub fn verify(
         for j in 0..JOINTS {
             let gap = (first[j] - s[j]).abs();
             if gap.is_nan() || gap > 1e-9 {
-                record(
-                    &mut out,
-                    Violation {
-                        joint: j + 1,
-                        sample: 0,
-                        quantity: Quantity::StartPose,
-                        value: first[j],
-                        limit: s[j],
-                    },
-                );
+                record(Violation {
+                    joint: j + 1,
+                    sample: 0,
+                    quantity: Quantity::StartPose,
+                    value: first[j],
+                    limit: s[j],
+                });
             }
         }
     }
 
-    let inv_dt = 1.0 / DT;
-    // Padded index p runs over [first; PAD] ++ positions ++ [last; PAD]; p = PAD is sample 0.
+    // The motion, then the hold of the last sample while the stop's differences settle.
     let n = positions.len();
-    let at = |p: usize| -> &Joints {
-        if p < PAD {
-            first
-        } else if p - PAD < n {
-            &positions[p - PAD]
-        } else {
-            &last
+    let mut checker = FciChecker::at_rest(limits, first);
+    let mut peaks = Peaks::default();
+    for p in 0..n + PAD {
+        let in_motion = p < n;
+        let q = if in_motion { &positions[p] } else { &last };
+        let step = checker.step(q, p, in_motion, &mut record);
+        peaks.absorb(&step);
+        if p + 1 == n {
+            for j in 0..JOINTS {
+                if step.velocity[j].abs() > rest.velocity {
+                    record(Violation {
+                        joint: j + 1,
+                        sample: p,
+                        quantity: Quantity::EndVelocity,
+                        value: step.velocity[j],
+                        limit: rest.velocity.copysign(step.velocity[j]),
+                    });
+                }
+                if step.acceleration[j].abs() > rest.acceleration {
+                    record(Violation {
+                        joint: j + 1,
+                        sample: p,
+                        quantity: Quantity::EndAcceleration,
+                        value: step.acceleration[j],
+                        limit: rest.acceleration.copysign(step.acceleration[j]),
+                    });
+                }
+            }
         }
-    };
-    // History of the last three positions, per joint, as differences are formed.
-    let mut v_prev = [0.0; JOINTS];
-    let mut a_prev = [0.0; JOINTS];
-    for p in PAD..n + 2 * PAD {
-        let q = at(p);
-        let q_prev = at(p - 1);
-        let sample = p - PAD;
-        let in_motion = sample < n;
+    }
+    out.peaks = peaks;
+    out
+}
+
+/// What one commanded sample looks like to the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SampleDerivatives {
+    /// Backward-difference velocity.
+    pub velocity: Joints,
+    /// Backward-difference acceleration.
+    pub acceleration: Joints,
+    /// Backward-difference jerk.
+    pub jerk: Joints,
+    /// Ratios to the limits that applied (position: fraction of the half-range from the centre).
+    pub ratios: Peaks,
+}
+
+impl Peaks {
+    fn absorb(&mut self, s: &SampleDerivatives) {
+        for j in 0..JOINTS {
+            self.position[j] = self.position[j].max(s.ratios.position[j]);
+            self.velocity[j] = self.velocity[j].max(s.ratios.velocity[j]);
+            self.acceleration[j] = self.acceleration[j].max(s.ratios.acceleration[j]);
+            self.jerk[j] = self.jerk[j].max(s.ratios.jerk[j]);
+        }
+    }
+}
+
+/// The Franka controller's check of a joint-position command stream, one sample at a time:
+/// the state is the last commanded position and its backward-difference velocity and
+/// acceleration. It allocates nothing, so the simulated arm and the control daemon run it in
+/// their 1 kHz loops; [`verify`] runs it over a whole trajectory.
+#[derive(Debug, Clone)]
+pub struct FciChecker<'a> {
+    limits: &'a JointLimits,
+    q_prev: Joints,
+    v_prev: Joints,
+    a_prev: Joints,
+}
+
+impl<'a> FciChecker<'a> {
+    /// A checker for an arm standing still at `q`.
+    pub fn at_rest(limits: &'a JointLimits, q: &Joints) -> Self {
+        FciChecker {
+            limits,
+            q_prev: *q,
+            v_prev: [0.0; JOINTS],
+            a_prev: [0.0; JOINTS],
+        }
+    }
+
+    /// The last accepted command.
+    pub fn last_position(&self) -> &Joints {
+        &self.q_prev
+    }
+
+    /// The backward-difference velocity and acceleration of the last command.
+    pub fn last_derivatives(&self) -> (&Joints, &Joints) {
+        (&self.v_prev, &self.a_prev)
+    }
+
+    /// Checks the next command `q` (sample index `sample`, for messages), reporting every
+    /// violated (joint, quantity) through `report`; positions are checked when `check_position`.
+    /// The state advances whatever the verdict.
+    pub fn step(
+        &mut self,
+        q: &Joints,
+        sample: usize,
+        check_position: bool,
+        report: &mut impl FnMut(Violation),
+    ) -> SampleDerivatives {
+        let limits = self.limits;
+        let inv_dt = 1.0 / DT;
+        let mut out = SampleDerivatives::default();
         for j in 0..JOINTS {
             let qj = q[j];
-            if in_motion {
-                if !qj.is_finite() {
-                    record(
-                        &mut out,
-                        Violation {
-                            joint: j + 1,
-                            sample,
-                            quantity: Quantity::NotFinite,
-                            value: qj,
-                            limit: 0.0,
-                        },
-                    );
-                    continue;
-                }
+            let q_prev = self.q_prev[j];
+            if !qj.is_finite() {
+                report(Violation {
+                    joint: j + 1,
+                    sample,
+                    quantity: Quantity::NotFinite,
+                    value: qj,
+                    limit: 0.0,
+                });
+                // Keep the state finite: a non-finite command is never "executed".
+                continue;
+            }
+            if check_position {
                 let centre = 0.5 * (limits.q_max[j] + limits.q_min[j]);
                 let half = 0.5 * (limits.q_max[j] - limits.q_min[j]);
-                let ratio = (qj - centre).abs() / half;
-                out.peaks.position[j] = out.peaks.position[j].max(ratio);
+                out.ratios.position[j] = (qj - centre).abs() / half;
                 if qj > limits.q_max[j] || qj < limits.q_min[j] {
                     let limit = if qj > limits.q_max[j] {
                         limits.q_max[j]
                     } else {
                         limits.q_min[j]
                     };
-                    record(
-                        &mut out,
-                        Violation {
-                            joint: j + 1,
-                            sample,
-                            quantity: Quantity::Position,
-                            value: qj,
-                            limit,
-                        },
-                    );
+                    report(Violation {
+                        joint: j + 1,
+                        sample,
+                        quantity: Quantity::Position,
+                        value: qj,
+                        limit,
+                    });
                 }
             }
-            let v = (qj - q_prev[j]) * inv_dt;
-            let a = (v - v_prev[j]) * inv_dt;
-            let jerk = (a - a_prev[j]) * inv_dt;
-            v_prev[j] = v;
-            a_prev[j] = a;
-            if !(v.is_finite() && a.is_finite() && jerk.is_finite()) {
-                continue;
-            }
+            let v = (qj - q_prev) * inv_dt;
+            let a = (v - self.v_prev[j]) * inv_dt;
+            let jerk = (a - self.a_prev[j]) * inv_dt;
+            self.q_prev[j] = qj;
+            self.v_prev[j] = v;
+            self.a_prev[j] = a;
+            out.velocity[j] = v;
+            out.acceleration[j] = a;
+            out.jerk[j] = jerk;
             // The FR3 curve is evaluated at both the previous and the new commanded position and
             // the stricter value applies (libfranka evaluates it at the last commanded position).
             let upper = limits
-                .velocity_upper(j, q_prev[j])
+                .velocity_upper(j, q_prev)
                 .min(limits.velocity_upper(j, qj));
             let lower = limits
-                .velocity_lower(j, q_prev[j])
+                .velocity_lower(j, q_prev)
                 .max(limits.velocity_lower(j, qj));
             let bound = if v >= 0.0 { upper } else { lower };
-            if bound.abs() > 0.0 {
-                out.peaks.velocity[j] = out.peaks.velocity[j].max(v / bound);
+            out.ratios.velocity[j] = if bound != 0.0 {
+                v / bound
             } else if v != 0.0 {
-                out.peaks.velocity[j] = f64::INFINITY;
-            }
+                f64::INFINITY
+            } else {
+                0.0
+            };
             if v > upper || v < lower {
-                record(
-                    &mut out,
-                    Violation {
-                        joint: j + 1,
-                        sample,
-                        quantity: Quantity::Velocity,
-                        value: v,
-                        limit: bound,
-                    },
-                );
+                report(Violation {
+                    joint: j + 1,
+                    sample,
+                    quantity: Quantity::Velocity,
+                    value: v,
+                    limit: bound,
+                });
             }
-            out.peaks.acceleration[j] = out.peaks.acceleration[j].max(a.abs() / limits.ddq_max[j]);
+            out.ratios.acceleration[j] = a.abs() / limits.ddq_max[j];
             if a.abs() > limits.ddq_max[j] {
-                record(
-                    &mut out,
-                    Violation {
-                        joint: j + 1,
-                        sample,
-                        quantity: Quantity::Acceleration,
-                        value: a,
-                        limit: limits.ddq_max[j].copysign(a),
-                    },
-                );
+                report(Violation {
+                    joint: j + 1,
+                    sample,
+                    quantity: Quantity::Acceleration,
+                    value: a,
+                    limit: limits.ddq_max[j].copysign(a),
+                });
             }
-            out.peaks.jerk[j] = out.peaks.jerk[j].max(jerk.abs() / limits.dddq_max[j]);
+            out.ratios.jerk[j] = jerk.abs() / limits.dddq_max[j];
             if jerk.abs() > limits.dddq_max[j] {
-                record(
-                    &mut out,
-                    Violation {
-                        joint: j + 1,
-                        sample,
-                        quantity: Quantity::Jerk,
-                        value: jerk,
-                        limit: limits.dddq_max[j].copysign(jerk),
-                    },
-                );
-            }
-            if sample + 1 == n {
-                if v.abs() > rest.velocity {
-                    record(
-                        &mut out,
-                        Violation {
-                            joint: j + 1,
-                            sample,
-                            quantity: Quantity::EndVelocity,
-                            value: v,
-                            limit: rest.velocity.copysign(v),
-                        },
-                    );
-                }
-                if a.abs() > rest.acceleration {
-                    record(
-                        &mut out,
-                        Violation {
-                            joint: j + 1,
-                            sample,
-                            quantity: Quantity::EndAcceleration,
-                            value: a,
-                            limit: rest.acceleration.copysign(a),
-                        },
-                    );
-                }
+                report(Violation {
+                    joint: j + 1,
+                    sample,
+                    quantity: Quantity::Jerk,
+                    value: jerk,
+                    limit: limits.dddq_max[j].copysign(jerk),
+                });
             }
         }
+        out
     }
-    out
 }
 
 #[cfg(test)]

@@ -217,3 +217,47 @@ impl<const N: usize> ClassicalDmp<N> {
         (sq.sqrt(), max)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classical::{StopRule, rollout_constant_tau};
+
+    fn config(scaling: ForcingScaling) -> ClassicalConfig {
+        let mut c = bilbo_config::defaults().unwrap().planner.classical;
+        c.scaling = scaling;
+        c
+    }
+
+    /// A joint that swings 0.8 rad out and comes back (g = y0), like BILBO's joints 2 and 6.
+    fn out_and_back() -> Vec<[f64; 1]> {
+        (0..=240)
+            .map(|k| {
+                let u = k as f64 / 240.0;
+                [0.3 + 0.8 * (std::f64::consts::PI * u).sin().powi(4)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn goal_offset_scaling_rejects_g_equal_y0_instead_of_zeroing_the_joint() {
+        let err =
+            ClassicalDmp::<1>::fit(120.0, &out_and_back(), &config(ForcingScaling::GoalOffset))
+                .unwrap_err();
+        assert!(
+            matches!(err, DmpError::GoalTooClose { joint: 1, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn amplitude_scaling_keeps_the_shape_of_an_out_and_back_joint() {
+        let demo = out_and_back();
+        let dmp = ClassicalDmp::<1>::fit(120.0, &demo, &config(ForcingScaling::Amplitude)).unwrap();
+        let r =
+            rollout_constant_tau(&dmp, dmp.tau0, StopRule::AtTime { seconds: 2.0 }, 10.0).unwrap();
+        let peak = r.samples.iter().map(|s| s.y[0]).fold(f64::MIN, f64::max);
+        // The demonstration peaks at 1.1 rad; a zeroed forcing term would stay at 0.3.
+        assert!((peak - 1.1).abs() < 0.05, "peak {peak}");
+    }
+}
