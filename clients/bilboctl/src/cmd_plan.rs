@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bilbo_config::Method;
+use bilbo_plots::Series;
 use bilbo_trajectory::JointDemo;
 use clap::{Args, ValueEnum};
 
@@ -46,7 +47,7 @@ pub struct PlanArgs {
     /// Trajectory generation method (default: planner.method of the configuration).
     #[arg(long, value_enum)]
     method: Option<MethodArg>,
-    /// Output folder (created): trajectory.csv and plan.json.
+    /// Output folder (created): trajectory.csv, plan.json and plan.svg.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     #[command(flatten)]
@@ -70,6 +71,25 @@ pub fn run(args: PlanArgs) -> Result<ExitCode, Failure> {
         .map_err(|e| Failure::Input(format!("cannot render plan.json: {e}")))?;
     std::fs::write(&json_path, json + "\n")
         .map_err(|e| Failure::Input(format!("{}: {e}", json_path.display())))?;
+    let svg_path = args.out.join("plan.svg");
+    let envelope = config.planner_envelopes().0;
+    let svg = bilbo_plots::joint_limits_svg(
+        &format!("{} — {}", args.joint_demo.display(), plan.report.method),
+        &[
+            Series {
+                label: "unconstrained",
+                trajectory: &plan.unconstrained,
+            },
+            Series {
+                label: plan.report.method.as_str(),
+                trajectory: &plan.trajectory,
+            },
+        ],
+        &envelope,
+    )
+    .map_err(|e| Failure::Input(format!("cannot draw plan.svg: {e}")))?;
+    std::fs::write(&svg_path, svg)
+        .map_err(|e| Failure::Input(format!("{}: {e}", svg_path.display())))?;
     let r = &plan.report;
     let max = |v: &[f64; 7]| v.iter().copied().fold(0.0, f64::max);
     println!(
@@ -87,6 +107,11 @@ pub fn run(args: PlanArgs) -> Result<ExitCode, Failure> {
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }
-    println!("wrote {} and {}", csv.display(), json_path.display());
+    println!(
+        "wrote {}, {} and {}",
+        csv.display(),
+        json_path.display(),
+        svg_path.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -64,6 +64,11 @@ fn plan_writes_an_executable_trajectory_for_every_constrained_method() {
         assert!(o.status.success(), "{method}: {}", text(&o));
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         assert!(csv.starts_with("t,q1,q2,q3,q4,q5,q6,q7,dq1,"), "{method}");
+        let svg = std::fs::read_to_string(out.join("plan.svg")).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("joint 7 acceleration"),
+            "{method}"
+        );
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
         assert_eq!(json["method"], method);

@@ -18,6 +18,8 @@ use crate::report::{PeakRatios, PlanReport, Timings};
 pub struct ArmPlan {
     /// The trajectory (1 kHz).
     pub trajectory: JointTrajectory,
+    /// The method's unconstrained reproduction of the demonstration (for comparison figures).
+    pub unconstrained: JointTrajectory,
     /// What `plan.json` holds.
     pub report: PlanReport,
 }
@@ -53,7 +55,7 @@ pub fn plan_joint_demo(
     let mut timings = Timings::default();
     let mut warnings = Vec::new();
 
-    let (trajectory, deviation, rmse, status, details) = match method {
+    let (trajectory, unconstrained, deviation, rmse, status, details) = match method {
         Method::None | Method::Opt => {
             let t = Instant::now();
             let dmp = OptDmp::fit(demo, &config.planner.opt)?;
@@ -62,6 +64,7 @@ pub fn plan_joint_demo(
             let rmse = rmse_vs_demo(&unconstrained.positions, demo);
             if method == Method::None {
                 (
+                    unconstrained.clone(),
                     unconstrained,
                     [0.0; JOINTS],
                     rmse,
@@ -86,7 +89,14 @@ pub fn plan_joint_demo(
                     "jerk": config.planner.opt.jerk,
                     "joints": plan.joints,
                 });
-                (plan.trajectory, plan.max_deviation, rmse, status, details)
+                (
+                    plan.trajectory,
+                    unconstrained,
+                    plan.max_deviation,
+                    rmse,
+                    status,
+                    details,
+                )
             }
         }
         Method::Tau | Method::Tc => {
@@ -138,7 +148,14 @@ pub fn plan_joint_demo(
                 &nominal_traj.positions,
                 &nominal_phases,
             );
-            (traj, deviation, rmse, "n/a".to_string(), details)
+            (
+                traj,
+                nominal_traj,
+                deviation,
+                rmse,
+                "n/a".to_string(),
+                details,
+            )
         }
     };
 
@@ -186,7 +203,11 @@ pub fn plan_joint_demo(
         warnings,
         timings,
     };
-    Ok(ArmPlan { trajectory, report })
+    Ok(ArmPlan {
+        trajectory,
+        unconstrained,
+        report,
+    })
 }
 
 fn method_name(m: Method) -> &'static str {
