@@ -9,10 +9,11 @@ Install the exact versions this was measured with (a venv outside the repo, e.g.
     python3 -m venv /work/venv-peers
     /work/venv-peers/bin/pip install -r daemon/dmp/peers/requirements.txt
     # i.e. pip install numpy==2.4.6 scipy==1.17.1 clarabel==0.11.1 osqp==1.1.3 \
-    #      movement-primitives==0.9.1 pydmps==0.2 threadpoolctl==3.8.0
+    #      movement-primitives==0.9.1 pytransform3d==3.18.0 pydmps==0.2 threadpoolctl==3.8.0
 
 (On Python 3.11 pip resolves numpy 2.4.6 / scipy 1.17.1, the newest releases for 3.11;
-movement-primitives 0.9.1 is an sdist that pip builds with its Cython extension.)
+movement-primitives 0.9.1 is an sdist that pip builds with its Cython extension, and its `dmp`
+package imports pytransform3d, which it declares only under the "all" extra.)
 pydmps is GPL-3.0: it is used here only as an external peer run in its own venv; the project
 never imports, vendors or links it.
 
@@ -31,10 +32,13 @@ Prints one JSON object on stdout (progress goes to stderr). Every `*_ms` figure 
 - osqp_ms: OSQP setup + solve of the same QPs in OSQP's two-sided form l <= A z <= u (each
   +-pair of rows merged into one row: 6 + 1600 rows, same feasible set), eps_abs 1e-4,
   eps_rel 1e-5 (the authors'), max_iter 20000 (BILBO's), cold start; osqp_both_arms_ms: 14.
+  osqp_unwhitened_ms (extra): the same QP posed in the original weights u, as the authors pose
+  it (P = PoᵀPo + 1e-8 I), same rows and settings, to show what the whitening does to OSQP.
 - mp_rollout_ms / pydmps_rollout_ms: imitate + unconstrained 5 s rollout at 1 ms of the 120 Hz
   demo (tc-dmp-golden/case2_demo.csv), with the split into imitate/rollout alongside.
-BLAS threads are whatever numpy's OpenBLAS picks (reported under "environment"); this script does
-not touch OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE (see README.md).
+BLAS threads are limited to --blas-threads (default 1) with threadpoolctl; the kernel OpenBLAS
+runs is reported under "environment". This script does not touch OPENBLAS_CORETYPE /
+OPENBLAS_L2_SIZE (see README.md).
 """
 
 import argparse
@@ -110,7 +114,10 @@ def phi_only(xs, n=KERNELS, width=WIDTH):
     dc = 1.0 / (n - 1)
     centres = np.arange(n) * dc
     h = 1.0 / (width * dc) ** 2
-    e = np.exp(-h * (xs[:, None] - centres[None, :]) ** 2)
+    a = xs[:, None] - centres[None, :]
+    # Same expression (and rounding) as `basis`: with weights ~4e10 (dmp.md §8), a different
+    # rounding of phi between fit and evaluation alone shows up as ~1e-6 rad.
+    e = np.exp(-h * a * a)
     return e / e.sum(axis=1, keepdims=True)
 
 
@@ -139,20 +146,48 @@ def shared_matrices():
         (c_d2 / TAU**2) @ whiten,
         (c_d3 / TAU**3) @ whiten,
     ]
-    return dict(po=po, whiten=whiten, objective_t=objective_t, eq=eq, ends=e_phi, rows=rows)
+    eq_u = np.vstack([e_phi[0], e_phi[1], e_d1[0], e_d1[1], e_d2[0], e_d2[1]])
+    rows_u = [c_phi, c_d1 / TAU, c_d2 / TAU**2, c_d3 / TAU**3]
+    return dict(
+        po=po,
+        whiten=whiten,
+        objective_t=objective_t,
+        eq=eq,
+        ends=e_phi,
+        rows=rows,
+        eq_u=eq_u,
+        rows_u=rows_u,
+    )
 
 
-def joint_problem(sh, w0, j):
-    """One joint's QP. One-sided (Clarabel): [E; G] z + s = [e; h], s in {0}^6 x R+^3200, rows
-    ordered as opt_dmp.rs `all_rows` (kind, point, upper then lower). Two-sided (OSQP): the
-    same bounds with each +- pair merged, l <= [E; G2] z <= u."""
-    q = -(sh["objective_t"] @ (sh["po"] @ w0))
+def dense_csc(a):
+    """A dense matrix as CSC with every entry stored (as opt_dmp.rs `solve_qp` builds it)."""
+    m, n = a.shape
+    return scipy.sparse.csc_matrix(
+        (np.asfortranarray(a).ravel(order="F"), np.tile(np.arange(m, dtype=np.int64), n),
+         np.arange(0, m * n + 1, m, dtype=np.int64)),
+        shape=(m, n),
+    )
+
+
+def joint_problem(sh, w0, j, space="z"):
+    """One joint's QP in whitened z (or, with space="u", in the original weights u). One-sided
+    (Clarabel): [E; G] z + s = [e; h], s in {0}^6 x R+^3200, rows ordered as opt_dmp.rs
+    `all_rows` (kind, point, upper then lower), each scaled by 1/limit (positions: 1/half-range)
+    and aimed INNER inside it. Two-sided (OSQP): the same bounds with each +- pair merged,
+    l <= [E; G2] z <= u."""
+    if space == "z":
+        q = -(sh["objective_t"] @ (sh["po"] @ w0))
+        eq_rows, bound_rows = sh["eq"], sh["rows"]
+    else:
+        q = -(sh["po"].T @ (sh["po"] @ w0))
+        eq_rows, bound_rows = sh["eq_u"], sh["rows_u"]
     ends = sh["ends"]  # phi(0), phi(1): the learned start and goal of w0 are the targets
     e = np.array([ends[0] @ w0, ends[1] @ w0, 0.0, 0.0, 0.0, 0.0])
     half = 0.5 * (Q_MAX[j] - Q_MIN[j])
     mags = [half, DQ_MAX[j], DDQ_MAX[j], DDDQ_MAX[j]]
     g_blocks, h_blocks, g2_blocks, lo_blocks, hi_blocks = [], [], [], [], []
-    for kind, (mat, mag) in enumerate(zip(sh["rows"], mags)):
+    for kind, (mat, mag) in enumerate(zip(bound_rows, mags)):
         scaled = mat / mag
         m = mat.shape[0]
         if kind == 0:
@@ -172,18 +207,18 @@ def joint_problem(sh, w0, j):
         g2_blocks.append(scaled)
         lo_blocks.append(-lower)
         hi_blocks.append(upper)
-    a1 = np.vstack([sh["eq"]] + g_blocks)
+    a1 = np.vstack([eq_rows] + g_blocks)
     b1 = np.concatenate([e] + h_blocks)
-    a2 = np.vstack([sh["eq"]] + g2_blocks)
+    a2 = np.vstack([eq_rows] + g2_blocks)
     lo = np.concatenate([e] + lo_blocks)
     hi = np.concatenate([e] + hi_blocks)
     n_in = b1.size - 6
     return dict(
         q=q,
-        a_csc=scipy.sparse.csc_matrix(a1),
+        a_csc=dense_csc(a1),
         b=b1,
         n_in=n_in,
-        a2_csc=scipy.sparse.csc_matrix(a2),
+        a2_csc=dense_csc(a2),
         lo=lo,
         hi=hi,
     )
@@ -197,6 +232,14 @@ def build_arms(w_arms):
         for j in range(JOINTS):
             problems.append(joint_problem(sh, w[:, j], j))
     return sh, problems
+
+
+def build_unwhitened(w):
+    """The same QP in the original weights u (P = PoᵀPo + 1e-8 I, q = -Poᵀ(Po w0), rows not
+    whitened), two-sided, for OSQP only: Clarabel stalls on this form (dmp.md §8 item 3)."""
+    sh = shared_matrices()
+    p = scipy.sparse.csc_matrix(np.triu(sh["po"].T @ sh["po"] + RIDGE * np.eye(KERNELS)))
+    return p, [joint_problem(sh, w[:, j], j, space="u") for j in range(JOINTS)]
 
 
 def solve_clarabel(problems, n):
@@ -224,10 +267,11 @@ def solve_clarabel(problems, n):
     return out
 
 
-def solve_osqp(problems, n):
+def solve_osqp(problems, n, p=None):
     import osqp
 
-    p = scipy.sparse.identity(n, format="csc")
+    if p is None:
+        p = scipy.sparse.identity(n, format="csc")
     out = []
     for pr in problems:
         prob = osqp.OSQP()
@@ -330,9 +374,24 @@ def main():
         help="movement_primitives n_weights_per_dim (its own default is 10)",
     )
     ap.add_argument("--pydmps-bfs", type=int, default=100, help="pydmps n_bfs")
+    ap.add_argument(
+        "--blas-threads",
+        type=int,
+        default=1,
+        help="BLAS threads via threadpoolctl (0 = the library's default). Default 1: the Rust "
+        "side is single-threaded per QP, and a multi-threaded OpenBLAS on a busy 2-core machine "
+        "spin-waits (the QR fit measured 0.1-1.3 s with 2 threads vs ~20 ms with 1)",
+    )
     args = ap.parse_args()
     if args.repeats < 1:
         ap.error("--repeats must be >= 1")
+    if args.blas_threads < 0:
+        ap.error("--blas-threads must be >= 0")
+    if args.blas_threads > 0:
+        from threadpoolctl import threadpool_limits
+
+        limiter = threadpool_limits(limits=args.blas_threads, user_api="blas")  # noqa: F841
+    load_before = os.getloadavg()
 
     def data(rel):
         path = os.path.join(args.data_dir, rel)
@@ -350,7 +409,8 @@ def main():
 
     reps = {k: [] for k in [
         "fit_ms", "qp_build_ms", "qp_build_both_arms_ms", "clarabel_ms", "clarabel_both_arms_ms",
-        "clarabel_internal_solve_ms", "osqp_ms", "osqp_both_arms_ms", "mp_imitate_ms",
+        "clarabel_internal_solve_ms", "osqp_ms", "osqp_both_arms_ms", "qp_build_unwhitened_ms",
+        "osqp_unwhitened_ms", "mp_imitate_ms",
         "mp_open_loop_ms", "mp_rollout_ms", "pydmps_imitate_ms", "pydmps_rollout_only_ms",
         "pydmps_rollout_ms",
     ]}
@@ -374,6 +434,8 @@ def main():
         cl2 = timed("clarabel_both_arms_ms", solve_clarabel, probs2, KERNELS)
         os_ = timed("osqp_ms", solve_osqp, probs, KERNELS)
         os2 = timed("osqp_both_arms_ms", solve_osqp, probs2, KERNELS)
+        p_u, probs_u = timed("qp_build_unwhitened_ms", build_unwhitened, w)
+        osu = timed("osqp_unwhitened_ms", solve_osqp, probs_u, KERNELS, p_u)
         mi, mo, mp_t, mp_y = run_mp(t_demo, y_demo, args.mp_weights)
         reps["mp_imitate_ms"].append(mi)
         reps["mp_open_loop_ms"].append(mo)
@@ -393,6 +455,8 @@ def main():
     y_cl = e_phi @ u_cl
     y_os = e_phi @ u_os
     osqp_vs_cl = np.max(np.abs(y_os - y_cl), axis=0)
+    y_osu = e_phi @ np.column_stack([o["z"] for o in osu])
+    osqp_u_vs_cl = np.max(np.abs(y_osu - y_cl), axis=0)
     vs_authors = np.max(np.abs(y_cl - authors), axis=0)
     # Second arm: its solution should be the mirror of the first arm's.
     u_cl_arm2 = np.column_stack([whiten @ c["z"] for c in cl2[JOINTS:]])
@@ -428,6 +492,10 @@ def main():
         osqp_both_arms_status=[o["status"] for o in os2],
         osqp_vs_clarabel_max_abs_pos_rad=float(np.max(osqp_vs_cl)),
         osqp_vs_clarabel_per_joint_rad=[float(v) for v in osqp_vs_cl],
+        osqp_unwhitened_status=[o["status"] for o in osu],
+        osqp_unwhitened_iterations=[o["iterations"] for o in osu],
+        osqp_unwhitened_vs_clarabel_max_abs_pos_rad=float(np.max(osqp_u_vs_cl)),
+        osqp_unwhitened_vs_clarabel_per_joint_rad=[float(v) for v in osqp_u_vs_cl],
         clarabel_max_abs_diff_vs_authors_rad=float(np.max(vs_authors)),
         clarabel_diff_vs_authors_per_joint_rad=[float(v) for v in vs_authors],
         clarabel_second_arm_mirror_err_rad=arm2_mirror_err,
@@ -451,7 +519,10 @@ def main():
                         dddq=DDDQ_MAX.round(6).tolist()),
             clarabel=dict(direct_solve_method="qdldl", equilibrate_enable=True,
                           max_iter=CLARABEL_MAX_ITER, tolerances="defaults"),
-            osqp=dict(OSQP_SETTINGS, form="two-sided l <= A z <= u", warm_start="none (cold)"),
+            osqp=dict(OSQP_SETTINGS, form="two-sided l <= A z <= u", warm_start="none (cold)",
+                      other="OSQP 1.x defaults (adaptive rho, auto interval, no polishing)"),
+            osqp_unwhitened="same bounds and objective in the weights u: P = triu(PoᵀPo + 1e-8 I), "
+                            "q = -Poᵀ(Po w0), rows unwhitened; same OSQP settings",
             second_arm="joints 1,3,5,7 negated (weights negated: the LS fit is linear), same limits",
             movement_primitives=dict(n_weights_per_dim=args.mp_weights, execution_time=TAU, dt=DT,
                                      int_dt=0.001, step_function="rk4-cython (default)",
@@ -465,6 +536,9 @@ def main():
             versions=versions(),
             machine=platform.machine(),
             cpus=os.cpu_count(),
+            blas_threads_requested=args.blas_threads or "library default",
+            loadavg_1_5_15_before=[round(v, 2) for v in load_before],
+            loadavg_1_5_15_after=[round(v, 2) for v in os.getloadavg()],
             OPENBLAS_CORETYPE=os.environ.get("OPENBLAS_CORETYPE"),
             OPENBLAS_L2_SIZE=os.environ.get("OPENBLAS_L2_SIZE"),
             blas=blas_info(),
