@@ -324,7 +324,7 @@ pub fn solve(
 /// `franka_IK_EE_CC` does. At the J1 singularity the shoulder case is not meaningful and the
 /// single shoulder solution is returned. Note that a branch ends where it meets its twin (e.g.
 /// cos q5 = 0, the stretched elbow): a path through such a point changes case continuously,
-/// which the path IK handles and this function, by design, does not.
+/// which [`crate::path_ik`] handles and this function, by design, does not.
 ///
 /// # Errors
 /// The errors of [`solve`], and [`KinematicsError::NoCaseConsistentSolution`] when that case

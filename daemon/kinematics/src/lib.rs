@@ -4,9 +4,9 @@
 //! - [`jacobian`]: the 6×7 geometric Jacobian.
 //! - [`analytic_ik`]: closed-form IK with q7 free (He & Liu 2021), all branches, and the
 //!   case-consistent variant for continuous motion.
-//! - `dls_ik`: damped-least-squares IK with a null-space pull, the fallback where the closed
+//! - [`dls_ik`]: damped-least-squares IK with a null-space pull, the fallback where the closed
 //!   form has no valid solution.
-//! - `path_ik`: IK of a whole TCP path: q7 chosen along the path for continuity and limit
+//! - [`path_ik`]: IK of a whole TCP path: q7 chosen along the path for continuity and limit
 //!   margin, branch jumps detected and rejected.
 //!
 //! The two arms share one kinematic chain ([`dh`]); they differ in their [`JointLimits`], which
@@ -16,11 +16,13 @@
 
 pub mod analytic_ik;
 pub mod dh;
+pub mod dls_ik;
 
 pub mod error;
 pub mod forward;
 pub mod jacobian;
 pub mod limits;
+pub mod path_ik;
 
 pub mod tool;
 
