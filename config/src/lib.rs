@@ -20,6 +20,27 @@ pub use robot::{JOINTS, JointLimits, RobotModel, VelocityCurve};
 pub use schema::*;
 
 impl BilboConfig {
+    /// A bag by name: built-in A–E first, then the user-defined ones (case-insensitive).
+    pub fn bag(&self, name: &str) -> Option<bilbo_metrics::BagProfile> {
+        bilbo_metrics::BagProfile::builtin(name)
+            .cloned()
+            .or_else(|| {
+                self.bags
+                    .iter()
+                    .find(|b| b.name.eq_ignore_ascii_case(name))
+                    .cloned()
+            })
+    }
+
+    /// Every bag name the configuration knows.
+    pub fn bag_names(&self) -> Vec<String> {
+        bilbo_metrics::BUILTIN_BAGS
+            .iter()
+            .chain(self.bags.iter())
+            .map(|b| b.name.to_string())
+            .collect()
+    }
+
     /// The limits each arm's controller enforces (100 %): what the verifier checks a trajectory
     /// against before it is accepted for that arm.
     pub fn arm_limits(&self) -> (JointLimits, JointLimits) {

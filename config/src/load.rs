@@ -99,7 +99,7 @@ fn typed(merged: &Table, origins: &BTreeMap<String, String>) -> Result<BilboConf
     let value = Value::Table(merged.clone());
     serde_path_to_error::deserialize(value).map_err(|err| {
         let key = err.path().to_string();
-        let inner = err.into_inner().to_string();
+        let inner = err.into_inner().to_string().trim().replace('\n', " ");
         let (key, value) = if let Some(field) = unknown_field(&inner) {
             let full = if key == "." || key.is_empty() {
                 field.to_string()

@@ -15,6 +15,18 @@ pub struct BilboConfig {
     pub limits: LimitsConfig,
     /// Trajectory generation.
     pub planner: PlannerConfig,
+    /// Bag metrics.
+    pub perception: PerceptionConfig,
+    /// User-defined bags beside the built-in A–E (`[[bags]]` tables).
+    pub bags: Vec<bilbo_metrics::BagProfile>,
+}
+
+/// Perception settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// The metric pipeline (BILBO-compatible by default) and its thresholds.
+    pub metrics: bilbo_metrics::MetricsConfig,
 }
 
 /// The two arms of the bimanual set-up.

@@ -37,6 +37,30 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
     positive(l.rest_velocity, "limits.rest_velocity")?;
     positive(l.rest_acceleration, "limits.rest_acceleration")?;
 
+    if let Err(e) = c.perception.metrics.validate() {
+        return Err(Invalid {
+            key: "perception.metrics".into(),
+            expected: e.to_string(),
+        });
+    }
+    for (i, bag) in c.bags.iter().enumerate() {
+        if let Err(e) = bag.validate() {
+            return Err(Invalid {
+                key: format!("bags[{i}]"),
+                expected: e.to_string(),
+            });
+        }
+        if bilbo_metrics::BagProfile::builtin(&bag.name).is_some()
+            || c.bags[..i]
+                .iter()
+                .any(|b| b.name.eq_ignore_ascii_case(&bag.name))
+        {
+            return Err(Invalid {
+                key: format!("bags[{i}].name"),
+                expected: format!("a bag name not already taken (`{}` is)", bag.name),
+            });
+        }
+    }
     let k = &c.planner.classical;
     check(
         (2..=5000).contains(&k.kernels),

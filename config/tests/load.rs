@@ -111,3 +111,27 @@ fn missing_file_is_an_io_error() {
     let err = load(Some(std::path::Path::new("/nonexistent/bilbo.toml")), &[]).unwrap_err();
     assert!(matches!(err, ConfigError::Io { .. }));
 }
+
+#[test]
+fn user_bags_are_found_and_checked() {
+    let f = file(
+        "[[bags]]\nname = \"F\"\nwidth_m = 0.45\nalpha_k = -0.03\nalpha_b = 20.0\narea_max_cm2 = 400.0\nvolume_max_l = 10.0\n",
+    );
+    let l = load(Some(f.path()), &[]).unwrap();
+    assert_eq!(l.config.bag("f").unwrap().width_m, 0.45);
+    assert_eq!(l.config.bag("A").unwrap().width_m, 0.38);
+    assert!(l.config.bag("Z").is_none());
+    assert_eq!(l.config.bag_names().len(), 6);
+
+    let dup = file(
+        "[[bags]]\nname = \"a\"\nwidth_m = 0.45\nalpha_k = -0.03\nalpha_b = 20.0\narea_max_cm2 = 400.0\nvolume_max_l = 10.0\n",
+    );
+    let err = load(Some(dup.path()), &[]).unwrap_err().to_string();
+    assert!(err.contains("bags[0].name"), "{err}");
+
+    let bad = file(
+        "[[bags]]\nname = \"G\"\nwidth_m = -1\nalpha_k = -0.03\nalpha_b = 20.0\narea_max_cm2 = 400.0\nvolume_max_l = 10.0\n",
+    );
+    let err = load(Some(bad.path()), &[]).unwrap_err().to_string();
+    assert!(err.contains("bags[0]") && err.contains("width_m"), "{err}");
+}

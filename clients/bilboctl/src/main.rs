@@ -4,6 +4,7 @@
 //! violates a limit, a plan cannot be made executable); 2 bad input (arguments, files, config).
 
 mod cmd_config;
+mod cmd_metrics;
 mod cmd_plan;
 mod cmd_verify;
 mod failure;
@@ -40,6 +41,8 @@ enum Command {
     Verify(cmd_verify::VerifyArgs),
     /// Show or check the configuration.
     Config(cmd_config::ConfigCmd),
+    /// Bag metrics of one marker frame.
+    Metrics(cmd_metrics::MetricsArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Plan(a) => cmd_plan::run(a),
         Command::Verify(a) => cmd_verify::run(a),
         Command::Config(a) => cmd_config::run(a),
+        Command::Metrics(a) => cmd_metrics::run(a),
     };
     match result {
         Ok(code) => code,

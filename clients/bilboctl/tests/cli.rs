@@ -193,3 +193,59 @@ fn an_infeasible_plan_is_exit_1_with_the_reason() {
         assert!(text(&o).contains("joint 4"), "{method}: {}", text(&o));
     }
 }
+
+/// `bilboctl metrics` on a golden cloud of the metrics fixtures (values from the authors'
+/// Python pipeline), given as the CLI's header-less x,y,z rows.
+#[test]
+fn metrics_json_matches_the_reference_pipeline() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../daemon/metrics/fixtures");
+    let golden: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("golden.json")).unwrap()).unwrap();
+    let case = golden["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "round_rim_hole_filled")
+        .unwrap();
+    let cloud = std::fs::read_to_string(root.join(case["cloud"].as_str().unwrap())).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let frame = dir.path().join("frame.csv");
+    std::fs::write(&frame, cloud.lines().skip(1).collect::<Vec<_>>().join("\n")).unwrap();
+    let o = bilboctl(&["metrics", "--bag", "A", frame.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let e = &case["expected"];
+    for key in [
+        "volume_l",
+        "area_ch_cm2",
+        "alpha",
+        "area_alpha_cm2",
+        "elongation",
+        "delta_elongation",
+        "area_ratio",
+        "volume_ratio",
+    ] {
+        let (a, b) = (m[key].as_f64().unwrap(), e[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{key}: {a} vs {b}"
+        );
+    }
+    for key in ["n_filtered", "n_rim", "open"] {
+        assert_eq!(m[key], e[key], "{key}");
+    }
+    assert_eq!(m["status"], serde_json::json!([]));
+
+    let o = bilboctl(&["metrics", "--bag", "A", frame.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(text(&o).contains("area (alpha)"), "{}", text(&o));
+
+    let o = bilboctl(&["metrics", "--bag", "Q", frame.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("A, B, C, D, E"), "{}", text(&o));
+
+    std::fs::write(&frame, "0,1,2\n0,1\n").unwrap();
+    let o = bilboctl(&["metrics", "--bag", "A", frame.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("frame.csv:2:0"), "{}", text(&o));
+}

@@ -149,18 +149,18 @@ fn main() {
     compare(
         "both arms: our default (execution grid) vs PyPI clarabel 400-point dense",
         rust("Opt-DMP fit+solve, both arms, 1 kHz execution grid + jerk (default)"),
-        sum(&["fit_ms", "qp_build_ms", "clarabel_both_arms_ms"]),
+        sum(&["fit_ms", "qp_build_both_arms_ms", "clarabel_both_arms_ms"]),
     );
     let rollout = rust("classical rollout, 14 DoF x 5000 steps").map(|v| v / 2.0);
     compare(
         "unconstrained rollout 7 DoF x 5 s: ours (half of 14 DoF) vs movement-primitives",
         rollout,
-        get("mp_rollout_ms"),
+        get("mp_open_loop_ms"),
     );
     compare(
         "unconstrained rollout 7 DoF x 5 s: ours (half of 14 DoF) vs pydmps",
         rollout,
-        get("pydmps_rollout_ms"),
+        get("pydmps_rollout_only_ms"),
     );
     println!();
     println!("peers: {}", String::from_utf8_lossy(&out.stdout).trim());
