@@ -34,7 +34,7 @@
 //!   are computed by `atan2` down to `|sin q2| = 1e-9`; only below that, where q1 is truly
 //!   undetermined, is q1 taken from the reference configuration, q2 from the projection of z3
 //!   into that q1's plane, and q3 from the remaining rotation, so the pose is still reproduced
-//!   (to ~3e-10 m at worst);
+//!   (to ~1e-9 m / 1e-9 rad at worst, the size of the neglected `sin q2`);
 //! - joint limits are a parameter and inclusive (see [`crate::JointLimits`]); angles from
 //!   `atan2` are moved by 2π into the limits where that helps (the FR3's q6 range is
 //!   [0.54, 4.52]).
@@ -326,6 +326,8 @@ pub fn solve(
 /// cos q5 = 0, the stretched elbow): a path through such a point changes case continuously,
 /// which [`crate::path_ik`] handles and this function, by design, does not.
 ///
+/// It costs the same as [`solve`] (all branches are computed, then one is picked).
+///
 /// # Errors
 /// The errors of [`solve`], and [`KinematicsError::NoCaseConsistentSolution`] when that case
 /// has no solution (out of reach for this q7, or outside the limits).
@@ -544,9 +546,11 @@ fn solve_shoulder(
             q4_to_q7[2],
             q4_to_q7[3],
         ];
+        // q7 is the caller's, already checked against its limits: keep it as given.
         let mut q = [0.0; DOF];
+        q[6] = raw[6];
         let mut inside = true;
-        for j in 0..DOF {
+        for j in 0..DOF - 1 {
             match limits.wrap_into(j, raw[j], q_ref[j]) {
                 Some(v) => q[j] = v,
                 None => {
@@ -644,6 +648,22 @@ mod tests {
             let cc = solve_case_consistent(&pose, q[6], &tool, &JointLimits::FER, &q).unwrap();
             assert_eq!(cc.q, best.q);
         }
+    }
+
+    #[test]
+    fn q7_is_returned_as_given_and_other_joints_wrap_toward_the_reference() {
+        // Limits wider than 2π: several representatives exist; q7 must stay the caller's, and
+        // the other joints take the one nearest q_ref.
+        let tool = Tool::franka_hand();
+        let wide = JointLimits::new([-7.0; DOF], [7.0; DOF]).unwrap();
+        let q = [0.3, 0.2, -0.4, -1.5, 0.6, 2.0, -0.7];
+        let pose = tcp_pose(&q, &tool);
+        let mut q_ref = q;
+        q_ref[0] += TAU;
+        let sols = solve(&pose, q[6], &tool, &wide, &q_ref).unwrap();
+        assert!(sols.iter().all(|s| s.q[6] == q[6]));
+        let nearest = sols.nearest(&q_ref).unwrap();
+        assert!((nearest.q[0] - q_ref[0]).abs() < 1e-12, "{:?}", nearest.q);
     }
 
     #[test]

@@ -202,9 +202,10 @@ impl PathIkConfig {
 pub struct PathIkSolution {
     /// One configuration per input pose.
     pub joints: Vec<[f64; DOF]>,
-    /// Samples that the closed form could not solve within its window and damped least squares
-    /// (the predictor or the fallback) did.
-    pub fallback_samples: Vec<usize>,
+    /// Samples whose configuration came from damped least squares: the predictor's
+    /// minimum-norm solution won on cost (typical near singularities of the q7 parametrisation,
+    /// e.g. the J1 singularity), or the closed form had no valid candidate in its window.
+    pub dls_samples: Vec<usize>,
     /// The largest per-sample joint step taken, from `q_start` on (rad).
     pub largest_step: f64,
     /// The smallest joint-limit margin along the path (rad).
@@ -237,7 +238,7 @@ pub fn solve_path(
 
     let mut out = PathIkSolution {
         joints: Vec::with_capacity(poses.len()),
-        fallback_samples: Vec::new(),
+        dls_samples: Vec::new(),
         largest_step: 0.0,
         smallest_limit_margin: limits.margin(q_start),
     };
@@ -266,7 +267,7 @@ pub fn solve_path(
         ) {
             (WindowResult::Found(q), _) => q,
             (WindowResult::Predicted(q), _) | (_, Some(q)) => {
-                out.fallback_samples.push(index);
+                out.dls_samples.push(index);
                 q
             }
             (WindowResult::OnlyJumps { joint, size }, None) => fallback(
@@ -287,7 +288,8 @@ pub fn solve_path(
 
 /// The best closed-form solution for one pose over the whole q7 range, scored like a path
 /// sample relative to `seed` but without the step bound: for choosing where a path starts.
-/// `q7_samples` values of q7 are tried, evenly over the q7 limits (at least 2).
+/// `q7_samples` values of q7 are tried, evenly over the q7 limits (at least 2, at most
+/// 100 000).
 ///
 /// # Errors
 /// [`KinematicsError::NonFinite`] for a non-finite pose or seed, the errors of
@@ -310,6 +312,13 @@ pub fn best_solution(
     }
     config.validate()?;
     limits.validate()?;
+    if q7_samples > 100_000 {
+        return Err(KinematicsError::InvalidParameter {
+            what: "q7_samples",
+            value: q7_samples as f64,
+            why: "must be <= 100000",
+        });
+    }
     let flange = to_isometry_matrix(pose) * tool.tcp_to_flange();
     let n = q7_samples.max(2);
     let (lo, hi) = (limits.q_min[6], limits.q_max[6]);
@@ -490,7 +499,7 @@ fn fallback(
                     max_step: config.max_joint_step,
                 });
             }
-            out.fallback_samples.push(index);
+            out.dls_samples.push(index);
             Ok(sol.q)
         }
         Err(e) => Err(KinematicsError::Unreachable {
