@@ -621,6 +621,37 @@ mod tests {
     }
 
     #[test]
+    fn a_1khz_circle_with_turning_orientation_is_followed() {
+        // 1 s at 1 kHz: a 5 cm circle while the hand turns 0.5 rad about the base z axis.
+        let tool = Tool::franka_hand();
+        let q0 = [0.2, -0.4, 0.1, -2.1, 0.1, 1.8, 0.6];
+        let start = tcp_pose(&q0, &tool);
+        let poses: Vec<_> = (1..=1000)
+            .map(|k| {
+                let s = k as f64 / 1000.0;
+                let a = std::f64::consts::TAU * s;
+                let mut p = start;
+                p.translation.x += 0.05 * (a.cos() - 1.0);
+                p.translation.y += 0.05 * a.sin();
+                p.rotation = nalgebra::UnitQuaternion::from_axis_angle(
+                    &nalgebra::Vector3::z_axis(),
+                    0.5 * s,
+                ) * start.rotation;
+                p
+            })
+            .collect();
+        // 0.005 rad per ms = 5 rad/s, twice the arms' joint speed limit.
+        let config = PathIkConfig::new(0.005, q0);
+        let sol = solve_path(&poses, &q0, &tool, &JointLimits::FR3, &config).unwrap();
+        assert!(sol.largest_step <= 0.005);
+        for (q, pose) in sol.joints.iter().zip(&poses) {
+            let t = tcp_pose(q, &tool);
+            assert!((t.translation.vector - pose.translation.vector).norm() < 1e-9);
+            assert!(t.rotation.angle_to(&pose.rotation) < 1e-9);
+        }
+    }
+
+    #[test]
     fn a_teleport_is_a_branch_jump_or_unreachable_with_its_index() {
         let tool = Tool::franka_hand();
         let q0 = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8];
