@@ -31,6 +31,3 @@ pub use dh::DOF;
 pub use error::KinematicsError;
 pub use limits::JointLimits;
 pub use tool::Tool;
-
-/// A joint configuration (rad), joint 1 first.
-pub type JointVector = [f64; DOF];

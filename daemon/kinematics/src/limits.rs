@@ -67,10 +67,14 @@ impl JointLimits {
         Ok(())
     }
 
-    /// Whether joint `j`'s value lies inside its (inclusive) limits. False for NaN.
+    /// Whether joint `j`'s value lies inside its (inclusive) limits. False for NaN and for a
+    /// joint index `j >= 7`.
     #[inline]
     pub fn joint_contains(&self, j: usize, value: f64) -> bool {
-        value >= self.q_min[j] && value <= self.q_max[j]
+        match (self.q_min.get(j), self.q_max.get(j)) {
+            (Some(&lo), Some(&hi)) => value >= lo && value <= hi,
+            _ => false,
+        }
     }
 
     /// Whether every joint lies inside its (inclusive) limits. False if any value is NaN.
@@ -149,7 +153,8 @@ impl JointLimits {
     }
 
     /// `value + 2πk` for the integer `k` that puts it inside joint `j`'s limits, choosing the
-    /// one nearest `near` when the range is wider than 2π; `None` if no such `k` exists.
+    /// one nearest `near` when the range is wider than 2π; `None` if no such `k` exists (or
+    /// `j >= 7`).
     ///
     /// Needed because closed forms return angles in (−π, π] while, for example, the FR3's joint
     /// 6 range is [0.5445, 4.5169].
@@ -158,7 +163,7 @@ impl JointLimits {
         if !value.is_finite() {
             return None;
         }
-        let (lo, hi) = (self.q_min[j], self.q_max[j]);
+        let (&lo, &hi) = (self.q_min.get(j)?, self.q_max.get(j)?);
         // Smallest k with value + k·2π >= lo.
         let k_lo = ((lo - value) / TAU).ceil();
         let first = value + k_lo * TAU;
@@ -242,6 +247,8 @@ mod tests {
         assert!((w - (-2.0 + std::f64::consts::TAU)).abs() < 1e-15);
         assert_eq!(l.wrap_into(5, 1.0, 0.0), Some(1.0));
         assert_eq!(l.wrap_into(5, 0.3, 0.0), None); // 0.3 and 0.3 + 2π both outside
+        assert_eq!(l.wrap_into(7, 0.3, 0.0), None); // no joint 8
+        assert!(!l.joint_contains(9, 0.0));
         let wide = JointLimits::new([-7.0; DOF], [7.0; DOF]).unwrap();
         let v = wide.wrap_into(0, 0.5, 6.0).unwrap();
         assert!((v - (0.5 + std::f64::consts::TAU)).abs() < 1e-15);

@@ -7,10 +7,10 @@
 //!    solves the new pose by the minimum-norm joint motion (a few Gauss–Newton iterations, the
 //!    pose is close), in a metric where joints inside their limit band are expensive to move
 //!    (weight `1 + predictor_limit_weight · φ(m)`): plain minimum norm happily walks a joint
-//!    into its limit when others could do the work. Its q7 is where continuation wants q7 to be. Plain "keep the previous q7"
-//!    is not enough: near `cos q5 = 0` the pose is reachable at a fixed q7 only up to a fold, and
-//!    the other joints can move many times faster than q7, so a q7 that lags the motion forces
-//!    big steps or no solution at all.
+//!    into its limit when others could do the work. Its q7 is where continuation wants q7 to
+//!    be. Plain "keep the previous q7" is not enough: near `cos q5 = 0` the pose is reachable
+//!    at a fixed q7 only up to a fold, and the other joints can move many times faster than q7,
+//!    so a q7 that lags the motion forces big steps or no solution at all.
 //! 2. **Search q7 around it** with the closed-form solver: a grid of `2·q7_steps + 1` values
 //!    within `±q7_window` of the prediction (and the previous q7 itself), refined by golden
 //!    section, each solution scored by
@@ -70,7 +70,7 @@ pub struct PathIkConfig {
     /// The largest deviation (rad, any joint) per sample from the predictor's minimum-norm
     /// solution: the budget of self-motion for limit and singularity avoidance.
     pub null_space_step: f64,
-    /// Candidates on each side of the previous q7 (`2·q7_steps + 1` closed-form solves per
+    /// Candidates on each side of the predicted q7 (`2·q7_steps + 1` closed-form solves per
     /// sample) for the coarse search.
     pub q7_steps: usize,
     /// Gauss–Newton iterations of the q7 predictor (0 disables it: the search is then centred
