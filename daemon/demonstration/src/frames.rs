@@ -28,12 +28,13 @@ use bilbo_mocap::Pose;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
-/// How the demonstration is placed in the world.
+/// How the demonstration is placed in the world. (`AsCalibrated {}` is a struct variant because
+/// serde ignores `deny_unknown_fields` on unit variants of internally tagged enums.)
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Placement {
     /// The mocap frame is calibrated into the world: `world_from_mocap` alone places it.
-    AsCalibrated,
+    AsCalibrated {},
     /// Translate so that the hands' midpoint at the first sample is at `world_m`.
     StartMidpointAt { world_m: [f64; 3] },
 }
@@ -102,7 +103,7 @@ pub struct Frames {
 impl FrameConfig {
     pub fn resolve(&self) -> Result<Frames, DemonstrationError> {
         let placement = match self.placement {
-            Placement::AsCalibrated => None,
+            Placement::AsCalibrated {} => None,
             Placement::StartMidpointAt { world_m } => {
                 if !world_m.iter().all(|v| v.is_finite()) {
                     return Err(DemonstrationError::InvalidConfig {

@@ -17,7 +17,7 @@ use serde::Deserialize;
 #[serde(tag = "measure", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DistanceMeasure {
     /// The 3-D distance between the hands.
-    Euclidean,
+    Euclidean {},
     /// |(left − right) · axis| for a world axis (the authors' code: the lateral axis, world x).
     AlongWorldAxis { axis: [f64; 3] },
 }
@@ -38,7 +38,7 @@ pub fn hand_distance_fraction(
         });
     }
     let axis = match measure {
-        DistanceMeasure::Euclidean => None,
+        DistanceMeasure::Euclidean {} => None,
         DistanceMeasure::AlongWorldAxis { axis } => {
             let a = Vector3::from(axis);
             if !a.iter().all(|v| v.is_finite()) || a.norm() < 1e-12 {
@@ -109,7 +109,7 @@ mod tests {
             Vector3::new(0.3, 0.0, 0.3),
             Vector3::new(0.2, 0.0, 0.0),
         ];
-        let f = hand_distance_fraction(&left, &right, DistanceMeasure::Euclidean).unwrap();
+        let f = hand_distance_fraction(&left, &right, DistanceMeasure::Euclidean {}).unwrap();
         let d1 = (0.2f64 * 0.2 + 0.3 * 0.3).sqrt();
         let max = d1.max(0.4);
         assert!((f[0] - 0.4 / max).abs() < 1e-15);
@@ -136,7 +136,7 @@ mod tests {
     fn coinciding_hands_are_an_error() {
         let p = [Vector3::new(1.0, 2.0, 3.0); 3];
         assert!(matches!(
-            hand_distance_fraction(&p, &p, DistanceMeasure::Euclidean),
+            hand_distance_fraction(&p, &p, DistanceMeasure::Euclidean {}),
             Err(DemonstrationError::HandsCoincide { .. })
         ));
     }

@@ -6,7 +6,7 @@
 //! * [`hand_distance`]: hand distance as a fraction of its maximum; gripper distance for a bag.
 //! * [`rotation_filter`]: main rotation axis by PCA of the angular velocity; keep the twist.
 //! * [`smoothing`]: MATLAB `smoothdata` Gaussian (σ = window/5), the authors' 35 samples.
-//! * [`resample`]: natural cubic spline to 1 kHz (quaternion components, renormalised).
+//! * [`mod@resample`]: natural cubic spline to 1 kHz (quaternion components, renormalised).
 //! * [`reach`]: amplitude scaling about each start into the Franka reach sphere.
 //! * [`synthetic`]: a deterministic synthetic two-hand fling shaped like the real take.
 //!

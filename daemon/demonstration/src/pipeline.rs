@@ -108,7 +108,7 @@ impl Default for PipelineConfig {
             left_body: "left_hand".into(),
             right_body: "right_hand".into(),
             frames: FrameConfig::default(),
-            hand_distance: DistanceMeasure::Euclidean,
+            hand_distance: DistanceMeasure::Euclidean {},
             rotation_filter: RotationFilterConfig::default(),
             smoothing: SmoothingConfig::default(),
             resampling: ResamplingConfig::default(),

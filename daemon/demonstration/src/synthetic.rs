@@ -18,8 +18,10 @@
 //! Between the key poses each coordinate follows a quintic Hermite segment with Catmull-Rom
 //! velocities and zero acceleration at the keys (zero velocity at the rest keys), so the path is
 //! C² like a human motion, with no jumps in acceleration. A small rotation about the vertical
-//! (`off_axis_wobble_deg`, mirrored between the hands) rides on the wrist flick, as a real wrist
-//! never turns about one axis only; the pipeline's rotation filter removes it.
+//! (`off_axis_wobble_deg`, mirrored between the hands, following the lift) rides on the wrist
+//! flick, as a real wrist never turns about one axis only; the pipeline's rotation filter
+//! removes it. The real take's wrists turn by up to 130° (after smoothing) about an axis within
+//! 10° of the lateral one; the default flick is 120°.
 
 use crate::error::DemonstrationError;
 use bilbo_mocap::{Pose, Provenance, RigidBodyRecording, RigidBodyTrack};
@@ -38,7 +40,7 @@ pub struct SyntheticFling {
     pub fling_amplitude_m: f64,
     /// Distance between the hands at rest: the bag's width (bag A, 0.38 m).
     pub hand_separation_m: f64,
-    /// Peak wrist flick about the lateral axis.
+    /// Peak wrist flick about the lateral axis (the real take: ~130°).
     pub wrist_rotation_deg: f64,
     /// Peak rotation about the vertical riding on the flick (removed by the filter).
     pub off_axis_wobble_deg: f64,
@@ -52,7 +54,7 @@ impl Default for SyntheticFling {
             lift_height_m: 0.75,
             fling_amplitude_m: 0.35,
             hand_separation_m: 0.38,
-            wrist_rotation_deg: 70.0,
+            wrist_rotation_deg: 120.0,
             off_axis_wobble_deg: 6.0,
         }
     }
@@ -152,7 +154,9 @@ pub fn synthetic_fling(p: &SyntheticFling) -> Result<RigidBodyRecording, Demonst
         let back = -p.fling_amplitude_m * channel(1, u);
         let half = 0.5 * p.hand_separation_m * channel(2, u);
         let wrist = p.wrist_rotation_deg.to_radians() * channel(3, u);
-        let wobble = p.off_axis_wobble_deg.to_radians() * channel(3, u);
+        // Driven by the lift, not the flick: in phase with the flick it would only tilt the
+        // main axis, not add rotation about another one.
+        let wobble = p.off_axis_wobble_deg.to_radians() * channel(0, u);
         for (side, track) in [(-1.0, &mut left), (1.0, &mut right)] {
             let position = Vector3::new(
                 START_MIDPOINT[0] + side * half,

@@ -44,7 +44,7 @@ impl RigidBodyOptions {
 /// Options for reading marker clouds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarkerOptions {
-    /// Keep Motive's unlabelled markers ("Unlabeled <id>"): the bag metrics use every marker.
+    /// Keep Motive's unlabelled markers ("Unlabeled `<id>`"): the bag metrics use every marker.
     pub include_unlabeled: bool,
     /// Also keep Motive's "Rigid Body Marker" columns. They are the *expected* marker positions
     /// of a rigid-body asset, not measurements, so they are off by default.

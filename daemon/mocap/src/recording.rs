@@ -177,7 +177,7 @@ impl MarkerFrame {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarkerRecording {
     pub rate_hz: f64,
-    /// One label per marker slot; Motive names unlabelled markers "Unlabeled <id>".
+    /// One label per marker slot; Motive names unlabelled markers "Unlabeled `<id>`".
     pub labels: Vec<String>,
     pub frames: Vec<MarkerFrame>,
     pub source_length_unit: LengthUnit,
