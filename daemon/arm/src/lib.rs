@@ -1,0 +1,34 @@
+//! Arm drivers of the bilbo control stack: the simulated Franka and the real one, behind one
+//! trait ([`ArmDriver`]), so the control daemon cannot tell them apart.
+//!
+//! - [`setpoint`]: the 1 kHz setpoint and the rule that a repeated `seq` is not a new command.
+//! - [`jitter_buffer`]: the fixed-capacity buffer between the setpoint stream and the arm's
+//!   own tick.
+//! - [`sim`]: a simulated arm that applies the Franka controller's checks
+//!   ([`bilbo_trajectory::FciChecker`]) with the same error names, the lost-packet rule and
+//!   FCI's extrapolation of a missing packet; [`tracking`] is how its joints follow.
+//! - [`franka_backend`]: a real FER or FR3 over FCI with franka-rs; [`franka_convert`] holds
+//!   the pure translations of its types.
+//! - [`driver`]: the trait, and the sim as one of its implementations.
+//!
+//! Pure library: no IPC, no threads, no clocks (a tick is a parameter); the franka backend's
+//! time is the robot's.
+
+pub mod driver;
+pub mod error;
+pub mod franka_backend;
+pub mod franka_convert;
+pub mod jitter_buffer;
+pub mod setpoint;
+pub mod sim;
+pub mod state;
+pub mod tracking;
+
+pub use driver::{ArmDriver, SimDriver};
+pub use error::ArmError;
+pub use franka_backend::{FrankaArm, FrankaConfig, FrankaRobot};
+pub use franka_convert::ReportedVelocityLimits;
+pub use jitter_buffer::{JitterBuffer, JitterStats, PushOutcome};
+pub use setpoint::{SeqGate, Setpoint};
+pub use sim::{SimConfig, SimStats, SimulatedArm};
+pub use state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};
