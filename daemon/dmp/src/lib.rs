@@ -6,6 +6,7 @@
 //! - [`tc_dmp`]: Dahlin & Karayiannidis' temporal coupling and the offline γ_a search.
 //! - [`gmp`] and [`opt_dmp`]: the reversible/GMP basis and the Opt-DMP QP, solved with Clarabel.
 
+pub mod arms;
 pub mod classical;
 pub mod error;
 pub mod gmp;
@@ -13,9 +14,10 @@ pub mod opt_dmp;
 pub mod tau_dmp;
 pub mod tc_dmp;
 
+pub use arms::ArmSlot;
 pub use classical::{ClassicalDmp, Rollout, StopRule};
 pub use error::DmpError;
 pub use gmp::GmpBasis;
 pub use opt_dmp::{JointSolve, OptDmp, OptPlan};
-pub use tau_dmp::{TauPlan, plan_tau};
-pub use tc_dmp::{TcLimits, TcParams, TcPlan, plan_tc, rollout_tc};
+pub use tau_dmp::{TauPlan, TauPlanArms, plan_tau, plan_tau_arms};
+pub use tc_dmp::{TcLimits, TcParams, TcPlan, TcPlanArms, plan_tc, plan_tc_arms, rollout_tc};

@@ -5,7 +5,9 @@
 //! raised until it passes. Position limits cannot be fixed by slowing down.
 
 use bilbo_config::{JOINTS, JointLimits, TauConfig};
-use bilbo_trajectory::{JointTrajectory, Quantity, RestTolerance, Verification, verify};
+use bilbo_trajectory::{JointTrajectory, Joints, Quantity, RestTolerance, Verification, verify};
+
+use crate::arms::ArmSlot;
 
 use crate::classical::{ClassicalDmp, StopRule, rollout_constant_tau};
 use crate::error::DmpError;
@@ -27,21 +29,32 @@ pub struct TauPlan {
     pub verification: Verification,
 }
 
-/// Plans tau-DMP against `envelope`.
-pub fn plan_tau(
-    dmp: &ClassicalDmp<JOINTS>,
-    envelope: &JointLimits,
+/// tau-DMP for a DMP of any number of DoFs driving one or more arms (`arms`: each arm's envelope
+/// and the DoFs that are its joints): one shared τ, so both arms of a bimanual primitive stay
+/// synchronised; every arm's trajectory must pass its own envelope.
+pub fn plan_tau_arms<const N: usize>(
+    dmp: &ClassicalDmp<N>,
+    arms: &[ArmSlot<'_>],
     rest: RestTolerance,
     cfg: &TauConfig,
     settle: StopRule,
     max_duration: f64,
-) -> Result<TauPlan, DmpError> {
-    let nominal = rollout_constant_tau(dmp, dmp.tau0, settle, max_duration)?.trajectory();
-    let v1 = verify(&nominal.positions, envelope, rest, None);
-    if let Some(v) = v1
-        .first_violation
-        .as_ref()
-        .filter(|v| v.quantity == Quantity::Position)
+) -> Result<TauPlanArms, DmpError> {
+    let check = |rollout: &crate::classical::Rollout<N>| -> Vec<(JointTrajectory, Verification)> {
+        arms.iter()
+            .map(|arm| {
+                let t = arm.trajectory(rollout);
+                let v = verify(&t.positions, arm.envelope, rest, None);
+                (t, v)
+            })
+            .collect()
+    };
+    let nominal = rollout_constant_tau(dmp, dmp.tau0, settle, max_duration)?;
+    let first = check(&nominal);
+    if let Some(v) = first
+        .iter()
+        .filter_map(|(_, v)| v.first_violation.as_ref())
+        .find(|v| v.quantity == Quantity::Position)
     {
         return Err(DmpError::Unreachable {
             method: "tau-DMP",
@@ -50,35 +63,36 @@ pub fn plan_tau(
             violation: v.clone(),
         });
     }
-    let mut max_v: f64 = 0.0;
-    let mut max_a: f64 = 0.0;
-    let mut max_j: f64 = 0.0;
-    for j in 0..JOINTS {
-        max_v = max_v.max(v1.peaks.velocity[j]);
-        max_a = max_a.max(v1.peaks.acceleration[j]);
-        max_j = max_j.max(v1.peaks.jerk[j]);
-    }
-    let initial_factor = 1f64.max(max_v).max(max_a.sqrt()).max(max_j.cbrt());
+    let peak = |f: fn(&bilbo_trajectory::Peaks) -> &Joints| {
+        first
+            .iter()
+            .flat_map(|(_, v)| f(&v.peaks).iter().copied())
+            .fold(0.0, f64::max)
+    };
+    let initial_factor = 1f64
+        .max(peak(|p| &p.velocity))
+        .max(peak(|p| &p.acceleration).sqrt())
+        .max(peak(|p| &p.jerk).cbrt());
     let mut factor = initial_factor;
     let mut attempts = 0;
-    let mut last = v1.first_violation.clone();
+    let mut last = first.iter().find_map(|(_, v)| v.first_violation.clone());
     while factor <= cfg.max_factor {
         attempts += 1;
         let rollout = rollout_constant_tau(dmp, factor * dmp.tau0, settle, max_duration * factor)?;
-        let trajectory = rollout.trajectory();
-        let verification = verify(&trajectory.positions, envelope, rest, None);
-        match &verification.first_violation {
+        let results = check(&rollout);
+        match results.iter().find_map(|(_, v)| v.first_violation.clone()) {
             None => {
-                return Ok(TauPlan {
-                    trajectory,
+                let (trajectories, verifications) = results.into_iter().unzip();
+                return Ok(TauPlanArms {
+                    trajectories,
+                    verifications,
                     phases: rollout.samples.iter().map(|s| s.s).collect(),
                     factor,
                     initial_factor,
                     attempts,
-                    verification,
                 });
             }
-            Some(v) => last = Some(v.clone()),
+            Some(v) => last = Some(v),
         }
         factor *= 1.0 + cfg.step;
     }
@@ -88,12 +102,50 @@ pub fn plan_tau(
             "no slow-down factor up to {} gives an executable trajectory",
             cfg.max_factor
         ),
-        violation: last.unwrap_or(bilbo_trajectory::Violation {
-            joint: 0,
-            sample: 0,
-            quantity: Quantity::NotFinite,
-            value: f64::NAN,
-            limit: f64::NAN,
-        }),
+        violation: last.unwrap_or_else(crate::arms::no_violation),
+    })
+}
+
+/// A verified tau-DMP plan for several arms.
+#[derive(Debug, Clone)]
+pub struct TauPlanArms {
+    /// One trajectory per arm, in the order of the slots.
+    pub trajectories: Vec<JointTrajectory>,
+    /// Their verifications against each arm's envelope.
+    pub verifications: Vec<Verification>,
+    /// The DMP phase at each sample.
+    pub phases: Vec<f64>,
+    /// The slow-down factor that passed.
+    pub factor: f64,
+    /// The closed-form starting factor.
+    pub initial_factor: f64,
+    /// Verified candidates.
+    pub attempts: usize,
+}
+
+/// Plans tau-DMP for one arm against `envelope`.
+pub fn plan_tau(
+    dmp: &ClassicalDmp<JOINTS>,
+    envelope: &JointLimits,
+    rest: RestTolerance,
+    cfg: &TauConfig,
+    settle: StopRule,
+    max_duration: f64,
+) -> Result<TauPlan, DmpError> {
+    let mut p = plan_tau_arms(
+        dmp,
+        &[ArmSlot::single(envelope)],
+        rest,
+        cfg,
+        settle,
+        max_duration,
+    )?;
+    Ok(TauPlan {
+        trajectory: p.trajectories.remove(0),
+        verification: p.verifications.remove(0),
+        phases: p.phases,
+        factor: p.factor,
+        initial_factor: p.initial_factor,
+        attempts: p.attempts,
     })
 }

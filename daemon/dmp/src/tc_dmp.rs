@@ -9,6 +9,7 @@
 use bilbo_config::{JOINTS, JointLimits, TcConfig};
 use bilbo_trajectory::{DT, JointTrajectory, Quantity, RestTolerance, Verification, verify};
 
+use crate::arms::ArmSlot;
 use crate::classical::rollout::stopped;
 use crate::classical::{ClassicalDmp, Rollout, RolloutSample, StopRule};
 use crate::error::DmpError;
@@ -174,21 +175,38 @@ pub struct TcPlan {
     pub verification: Verification,
 }
 
-/// The offline search: rolls out with γ_a = `cfg.gamma_a`, `+ gamma_a_step`, ... up to
-/// `gamma_a_max` until the trajectory passes the verifier against `envelope`.
-pub fn plan_tc(
-    dmp: &ClassicalDmp<JOINTS>,
-    envelope: &JointLimits,
+/// The offline search for a DMP driving one or more arms (`arms`: envelopes and DoF ranges):
+/// rolls out with γ_a = `cfg.gamma_a`, `+ gamma_a_step`, ... up to `gamma_a_max` until every
+/// arm's trajectory passes its envelope. One shared τ keeps the arms synchronised.
+pub fn plan_tc_arms<const N: usize>(
+    dmp: &ClassicalDmp<N>,
+    arms: &[ArmSlot<'_>],
     rest: RestTolerance,
     cfg: &TcConfig,
     settle: StopRule,
     max_duration: f64,
-) -> Result<TcPlan, DmpError> {
-    let velocity =
-        |j: usize, q: f64| (envelope.velocity_lower(j, q), envelope.velocity_upper(j, q));
+) -> Result<TcPlanArms, DmpError> {
+    let slot_of = |j: usize| -> (&ArmSlot<'_>, usize) {
+        let arm = arms
+            .iter()
+            .find(|a| a.dofs.contains(&j))
+            .unwrap_or(&arms[0]);
+        (arm, j.saturating_sub(arm.dofs.start).min(JOINTS - 1))
+    };
+    let velocity = |j: usize, q: f64| {
+        let (arm, k) = slot_of(j);
+        (
+            arm.envelope.velocity_lower(k, q),
+            arm.envelope.velocity_upper(k, q),
+        )
+    };
+    let acceleration: [f64; N] = std::array::from_fn(|j| {
+        let (arm, k) = slot_of(j);
+        arm.envelope.ddq_max[k]
+    });
     let limits = TcLimits {
         velocity: &velocity,
-        acceleration: envelope.ddq_max,
+        acceleration,
     };
     let mut gamma_a = cfg.gamma_a;
     let mut attempts = 0;
@@ -201,18 +219,25 @@ pub fn plan_tc(
             eps: cfg.eps,
         };
         let rollout = rollout_tc(dmp, &limits, params, settle, max_duration)?;
-        let trajectory = rollout.trajectory();
-        let verification = verify(&trajectory.positions, envelope, rest, None);
-        match &verification.first_violation {
+        let results: Vec<(JointTrajectory, Verification)> = arms
+            .iter()
+            .map(|arm| {
+                let t = arm.trajectory(&rollout);
+                let v = verify(&t.positions, arm.envelope, rest, None);
+                (t, v)
+            })
+            .collect();
+        match results.iter().find_map(|(_, v)| v.first_violation.clone()) {
             None => {
                 let max_tau = rollout.samples.iter().map(|s| s.tau).fold(0.0, f64::max);
-                return Ok(TcPlan {
-                    trajectory,
+                let (trajectories, verifications) = results.into_iter().unzip();
+                return Ok(TcPlanArms {
+                    trajectories,
+                    verifications,
                     phases: rollout.samples.iter().map(|s| s.s).collect(),
                     gamma_a,
                     attempts,
                     max_tau,
-                    verification,
                 });
             }
             Some(v) if v.quantity == Quantity::Position => {
@@ -220,10 +245,10 @@ pub fn plan_tc(
                     method: "TC-DMP",
                     reason: "the DMP's path leaves the position limits; re-timing cannot fix that"
                         .into(),
-                    violation: v.clone(),
+                    violation: v,
                 });
             }
-            Some(v) => last = Some(v.clone()),
+            Some(v) => last = Some(v),
         }
         gamma_a += cfg.gamma_a_step;
     }
@@ -233,16 +258,50 @@ pub fn plan_tc(
             "no gamma_a in [{}, {}] (step {}) gives an executable trajectory",
             cfg.gamma_a, cfg.gamma_a_max, cfg.gamma_a_step
         ),
-        violation: last.unwrap_or_else(unreachable_violation),
+        violation: last.unwrap_or_else(crate::arms::no_violation),
     })
 }
 
-fn unreachable_violation() -> bilbo_trajectory::Violation {
-    bilbo_trajectory::Violation {
-        joint: 0,
-        sample: 0,
-        quantity: Quantity::NotFinite,
-        value: f64::NAN,
-        limit: f64::NAN,
-    }
+/// A verified TC-DMP plan for several arms.
+#[derive(Debug, Clone)]
+pub struct TcPlanArms {
+    /// One trajectory per arm.
+    pub trajectories: Vec<JointTrajectory>,
+    /// Their verifications.
+    pub verifications: Vec<Verification>,
+    /// The DMP phase at each sample.
+    pub phases: Vec<f64>,
+    /// The γ_a that passed.
+    pub gamma_a: f64,
+    /// γ_a values tried.
+    pub attempts: usize,
+    /// Largest τ reached (s).
+    pub max_tau: f64,
+}
+
+/// The offline search for one arm against `envelope`.
+pub fn plan_tc(
+    dmp: &ClassicalDmp<JOINTS>,
+    envelope: &JointLimits,
+    rest: RestTolerance,
+    cfg: &TcConfig,
+    settle: StopRule,
+    max_duration: f64,
+) -> Result<TcPlan, DmpError> {
+    let mut p = plan_tc_arms(
+        dmp,
+        &[ArmSlot::single(envelope)],
+        rest,
+        cfg,
+        settle,
+        max_duration,
+    )?;
+    Ok(TcPlan {
+        trajectory: p.trajectories.remove(0),
+        verification: p.verifications.remove(0),
+        phases: p.phases,
+        gamma_a: p.gamma_a,
+        attempts: p.attempts,
+        max_tau: p.max_tau,
+    })
 }
