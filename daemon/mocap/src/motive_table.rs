@@ -48,23 +48,32 @@ impl MotiveTable {
             .map_err(|e| MocapError::new(path, Location::File, ErrorKind::Io(e)))?;
         // One CSV record per text line (Motive never puts a line break inside a cell), so that
         // line numbers are exact: the csv crate's own positions are unreliable across CRLF and
-        // blank lines.
+        // blank lines. One reader is kept and moved to each line's start (building a reader
+        // per line costs more than parsing the whole file).
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_reader(std::io::Cursor::new(bytes.as_slice()));
         let mut records = Vec::new();
+        let mut offset = 0usize;
         for (index, raw) in bytes.split(|&b| b == b'\n').enumerate() {
             let line = index as u64 + 1;
-            let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
+            let start = offset;
+            offset += raw.len() + 1;
             if raw.iter().all(u8::is_ascii_whitespace) {
                 continue;
             }
-            let mut reader = csv::ReaderBuilder::new()
-                .has_headers(false)
-                .flexible(true)
-                .from_reader(raw);
-            let mut record = StringRecord::new();
-            let read = reader.read_record(&mut record).map_err(|e| {
+            let mut position = csv::Position::new();
+            position
+                .set_byte(start as u64)
+                .set_line(line)
+                .set_record(index as u64);
+            let csv_error = |e: csv::Error| {
                 MocapError::new(path, Location::Line { line }, ErrorKind::Csv(e.to_string()))
-            })?;
-            if read {
+            };
+            reader.seek(position).map_err(csv_error)?;
+            let mut record = StringRecord::new();
+            if reader.read_record(&mut record).map_err(csv_error)? {
                 records.push((line, record));
             }
         }
