@@ -1,0 +1,42 @@
+//! The pure core of the bilbo 1 kHz control daemon.
+//!
+//! Everything the real-time threads and the supervisor of `bilbo-control` decide, without IPC,
+//! threads or a clock inside (time is a parameter; a [`clock::Clock`] is injected), so every
+//! behaviour is tested deterministically with [`clock::SimClock`]:
+//!
+//! - [`acceptance`]: the gate a bimanual trajectory passes before it is streamed.
+//! - [`stop`]: the synchronised jerk-limited stop of both arms, verified before it is used.
+//! - [`streamer`]: the per-arm 1 kHz state machine; every setpoint passes the FCI check before it
+//!   is emitted.
+//! - [`schedule`]: absolute deadlines, overruns skipped and counted.
+//! - [`stats`]: preallocated latency histograms and their snapshot for the status service.
+//! - [`supervisor`]: when to stop (stale arm state, arm errors, lost heartbeats, signals).
+//!
+//! The safety invariant (DESIGN.md non-negotiable 1) rests on one rule kept everywhere here: a
+//! setpoint leaves the core only after the arm's [`bilbo_trajectory::FciChecker`] has accepted
+//! it, and a stop is used only after all its samples have passed a copy of that checker.
+
+pub mod acceptance;
+pub mod arm;
+pub mod clock;
+pub mod commanded;
+pub mod schedule;
+pub mod stats;
+pub mod stop;
+pub mod streamer;
+pub mod supervisor;
+
+pub use acceptance::{AcceptedPlan, Rejection, accept_trajectory};
+pub use arm::Arm;
+pub use clock::{Clock, SimClock};
+pub use commanded::CommandedState;
+pub use schedule::{Schedule, ScheduleError, Wake, wait_for_next_tick};
+pub use stats::{HistogramSummary, LoopStats, LoopStatsSnapshot, StatsError};
+pub use stop::{
+    RungFailure, StopDynamics, StopError, StopPlan, StopPlanner, StopRung, common_stop_duration,
+    worst_case_stop_duration,
+};
+pub use streamer::{ArmStreamer, Mode, Setpoint, StopCause, StreamerError, TickOutput};
+pub use supervisor::{
+    Freshness, StopReason, Supervisor, SupervisorBounds, SupervisorInputs, TerminationSignal,
+};

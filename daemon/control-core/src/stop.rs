@@ -1,0 +1,546 @@
+//! The synchronised, jerk-limited stop of both arms (realtime.md §6.3, franka.md §6).
+//!
+//! A stop is a velocity-interface brake to `v = 0, a = 0` from the arm's last commanded state,
+//! planned with rsruckig (`Ruckig<7>`, `ControlInterface::Velocity`, `Synchronization::Time`) at a
+//! configurable fraction of the arm's acceleration and jerk limits, with the arm's position limits
+//! set so the brake never runs through a joint limit. Both arms hold a bag together, so they must
+//! come to rest at the same tick without talking to each other: both plan with the same
+//! `minimum_duration`, either
+//!
+//! - [`worst_case_stop_duration`]: a bound on the stop time from *any* admissible state of either
+//!   arm, computed from the limits alone (each RT thread knows it without any exchange), or
+//! - [`common_stop_duration`] of both arms' [`StopPlanner::time_optimal_duration`]s, when a
+//!   supervisor knows both arms' commanded states (shorter stops from slow motions).
+//!
+//! **The junction.** FCI's state is the backward difference of the stream: `dq_k` is the mean
+//! velocity over the last millisecond and `ddq_k` the mean acceleration over the last two. Starting
+//! a continuous profile from `(q_k, dq_k, ddq_k)` taken literally makes the first sample's
+//! backward-difference acceleration `ddq_k/2` and its jerk `-ddq_k/(2·dt)` (−3.7 krad/s³ at
+//! 7.35 rad/s², the FER joint 2 limit). The planner therefore starts ruckig from the state of the
+//! parabola through the last three commanded samples, `V = dq_k + ddq_k·dt/2`, `A = ddq_k`: the
+//! first stop sample then has backward-difference jerk `J0/6` (J0 = ruckig's initial jerk), and
+//! every later backward difference is a kernel average of the continuous profile's derivatives,
+//! so it stays within the profile's limits.
+//!
+//! **Verified before it is used.** The stop is precomputed into a fixed buffer owned by the planner
+//! (allocated once, at construction) by sampling `Trajectory::at_time` every millisecond, and the
+//! whole stop plus the hold after it is run through a copy of the arm's [`FciChecker`] before the
+//! first sample is emitted. If it would violate anything (the FR3's position-dependent velocity
+//! curve, which ruckig does not know, is the realistic case), the planner falls back along a fixed
+//! ladder ([`StopRung`]): the same synchronised duration at the hardest dynamics, then the
+//! time-optimal (unsynchronised) stop at the configured and at the hardest dynamics. Only a
+//! verified stop is returned; if no rung verifies, the caller gets [`StopError::NoSafeStop`] with
+//! the reason of each rung — never a silent violation.
+//!
+//! Allocation: planning and sampling allocate nothing once the planner is built (proved by
+//! `tests/zero_alloc.rs`). A rung that rsruckig *fails* to calculate allocates its error message
+//! (rsruckig formats it before handing it to the error handler); that happens only on a fallback.
+
+use bilbo_config::{JOINTS, JointLimits};
+use bilbo_trajectory::{DT, FciChecker, Joints, Violation};
+use rsruckig::prelude::{
+    ControlInterface, DataArrayOrVec, InputParameter, Ruckig, RuckigError, Synchronization,
+    ThrowErrorHandler, Trajectory,
+};
+use serde::Serialize;
+
+use crate::commanded::CommandedState;
+
+/// Hold samples after the last stop sample that are verified with it: the backward differences
+/// of the stop settle to exact zeros within three held samples.
+pub const STOP_TAIL: usize = 3;
+
+/// Extra buffer samples beyond the computed bound (rounding of durations to ticks).
+const CAPACITY_MARGIN: usize = 4;
+
+/// Ruckig keeps positions within `1e-8·max(1, |limit|)` of a position limit; the planner hands it
+/// limits this much inside the arm's so the strict FCI position check cannot be grazed.
+const POSITION_MARGIN: f64 = 1e-7;
+
+/// How hard a stop brakes: fractions of the arm's acceleration and jerk limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StopDynamics {
+    /// Fraction of `ddq_max` (0, 1].
+    pub acceleration_fraction: f64,
+    /// Fraction of `dddq_max` (0, 1].
+    pub jerk_fraction: f64,
+}
+
+impl StopDynamics {
+    /// The configured default: 90 % of the acceleration and jerk limits (the plans use up to the
+    /// 98 % envelope; a stop does not need to be harder than the motion it ends).
+    pub const DEFAULT: StopDynamics = StopDynamics {
+        acceleration_fraction: 0.9,
+        jerk_fraction: 0.9,
+    };
+
+    /// The fallback: 98 % of the limits, the envelope the planner itself may use (franka.md §6).
+    pub const HARDEST: StopDynamics = StopDynamics {
+        acceleration_fraction: 0.98,
+        jerk_fraction: 0.98,
+    };
+
+    /// Both fractions in (0, 1].
+    pub fn check(&self) -> Result<(), StopError> {
+        for (name, value) in [
+            ("acceleration_fraction", self.acceleration_fraction),
+            ("jerk_fraction", self.jerk_fraction),
+        ] {
+            if !(value > 0.0 && value <= 1.0) {
+                return Err(StopError::BadDynamics { name, value });
+            }
+        }
+        Ok(())
+    }
+
+    fn acceleration(&self, limits: &JointLimits, j: usize) -> f64 {
+        self.acceleration_fraction * limits.ddq_max[j]
+    }
+
+    fn jerk(&self, limits: &JointLimits, j: usize) -> f64 {
+        self.jerk_fraction * limits.dddq_max[j]
+    }
+}
+
+impl Default for StopDynamics {
+    fn default() -> Self {
+        StopDynamics::DEFAULT
+    }
+}
+
+/// Why a stop could not be planned.
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+pub enum StopError {
+    /// A dynamics fraction outside (0, 1].
+    #[error("stop dynamics: {name} = {value} is not in (0, 1]")]
+    BadDynamics {
+        /// Which fraction.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A synchronised duration that is negative, not finite, or longer than the buffer.
+    #[error(
+        "stop duration {duration_s} s is not usable (must be finite, >= 0 and at most \
+         {capacity} ticks)"
+    )]
+    BadDuration {
+        /// The requested duration (s).
+        duration_s: f64,
+        /// Buffer capacity (samples).
+        capacity: usize,
+    },
+    /// The commanded state is not finite.
+    #[error("the commanded state is not finite")]
+    NotFinite,
+    /// rsruckig could not calculate a time-optimal brake from this state.
+    #[error("no time-optimal stop from this state: {0}")]
+    Calculation(RungFailure),
+    /// No rung of the fallback ladder produced a stop that passes the FCI check.
+    #[error(
+        "no stop from this state passes the FCI check: synchronised: {}; synchronised at the \
+         hardest dynamics: {}; time-optimal: {}; time-optimal at the hardest dynamics: {}",
+        show(&.failures[0]), show(&.failures[1]), show(&.failures[2]), show(&.failures[3])
+    )]
+    NoSafeStop {
+        /// Why each rung failed, in ladder order (`None`: rung skipped).
+        failures: [Option<RungFailure>; 4],
+    },
+}
+
+fn show(f: &Option<RungFailure>) -> String {
+    match f {
+        Some(f) => f.to_string(),
+        None => "skipped".into(),
+    }
+}
+
+/// One rung of the fallback ladder, in the order tried.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopRung {
+    /// The common `minimum_duration` at the configured dynamics (the normal case).
+    Synchronised,
+    /// The common `minimum_duration` at [`StopDynamics::HARDEST`].
+    SynchronisedHardest,
+    /// The time-optimal stop at the configured dynamics (the arms may not stop at the same tick).
+    TimeOptimal,
+    /// The time-optimal stop at [`StopDynamics::HARDEST`].
+    TimeOptimalHardest,
+}
+
+impl StopRung {
+    /// The ladder, in order.
+    pub const LADDER: [StopRung; 4] = [
+        StopRung::Synchronised,
+        StopRung::SynchronisedHardest,
+        StopRung::TimeOptimal,
+        StopRung::TimeOptimalHardest,
+    ];
+
+    /// True for the rungs that keep the common duration.
+    pub fn is_synchronised(self) -> bool {
+        matches!(self, StopRung::Synchronised | StopRung::SynchronisedHardest)
+    }
+}
+
+/// Why one rung did not give a usable stop.
+#[derive(Debug, Clone, PartialEq, Serialize, thiserror::Error)]
+#[serde(rename_all = "snake_case")]
+pub enum RungFailure {
+    /// rsruckig rejected the input.
+    #[error("rsruckig rejected the input")]
+    InvalidInput,
+    /// rsruckig found no profile that keeps the position limits.
+    #[error("no profile within the position limits")]
+    PositionLimits,
+    /// rsruckig found no profile for another reason.
+    #[error("rsruckig found no profile")]
+    NoProfile,
+    /// The stop needs more samples than the buffer holds.
+    #[error("the stop needs {needed} samples, the buffer holds {capacity}")]
+    TooLong {
+        /// Samples needed.
+        needed: usize,
+        /// Buffer capacity.
+        capacity: usize,
+    },
+    /// A sample of the stop (index `violation.sample`, 0-based from the first stop sample;
+    /// indices past the stop are the hold) would violate the arm's limits.
+    #[error("the stop would violate: {0}")]
+    Violates(Violation),
+    /// The rung is the same as an earlier one (the configured dynamics are the hardest).
+    #[error("same as an earlier rung")]
+    SameAsEarlier,
+}
+
+/// A planned, verified stop.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StopPlan {
+    /// Which rung produced it.
+    pub rung: StopRung,
+    /// The duration asked for (s), 0 for an unsynchronised rung.
+    pub requested_duration_s: f64,
+    /// The continuous duration of the stop (s).
+    pub duration_s: f64,
+    /// Samples in the buffer: the arm is at rest after the last one.
+    pub samples: usize,
+    /// Why the earlier rungs were not used (index = rung order; `None` for rungs not tried).
+    pub failures: [Option<RungFailure>; 4],
+}
+
+impl StopPlan {
+    /// True when the stop ends at the common tick (its rung is synchronised and the time-optimal
+    /// duration did not exceed the requested one).
+    pub fn is_synchronised(&self) -> bool {
+        self.rung.is_synchronised() && ticks(self.duration_s) == ticks(self.requested_duration_s)
+    }
+}
+
+/// The number of whole ticks a duration takes (rounded up; 1e-9 tick of slack for rounding).
+pub fn ticks(duration_s: f64) -> usize {
+    if duration_s <= 0.0 || !duration_s.is_finite() {
+        return 0;
+    }
+    (duration_s / DT - 1e-9).ceil() as usize
+}
+
+/// The time-optimal stop of one joint from `v0 = dq_max + ddq_max·dt/2` (the highest junction
+/// velocity a checked stream can have) accelerating at `a0 = ddq_max` away from rest is bounded by
+///
+/// ```text
+/// T = a0/J + A/J + (v0 + a0²/(2J)) / A,   A = f_a·ddq_max,  J = f_j·dddq_max
+/// ```
+///
+/// the duration of a feasible brake: jerk −J until the acceleration is −A (velocity peaks at
+/// `v0 + a0²/(2J)` on the way), hold −A, jerk +J back to zero acceleration at zero velocity. Any
+/// state with smaller |v| or |a|, or already braking, stops sooner. The bound for several arms is
+/// the largest over all their joints, rounded up to a whole tick (property-tested against
+/// rsruckig's time-optimal durations in this module's tests).
+pub fn worst_case_stop_duration(arms: &[&JointLimits], dynamics: StopDynamics) -> f64 {
+    let mut worst: f64 = 0.0;
+    for limits in arms {
+        for j in 0..JOINTS {
+            let a0 = limits.ddq_max[j];
+            let v0 = limits.dq_max[j] + a0 * DT / 2.0;
+            let a = dynamics.acceleration(limits, j);
+            let jerk = dynamics.jerk(limits, j);
+            let t = a0 / jerk + a / jerk + (v0 + a0 * a0 / (2.0 * jerk)) / a;
+            worst = worst.max(t);
+        }
+    }
+    ticks(worst) as f64 * DT
+}
+
+/// The common stop duration of several arms whose time-optimal stop durations are known: the
+/// longest, rounded up to a whole tick.
+pub fn common_stop_duration(durations: &[f64]) -> f64 {
+    let longest = durations.iter().copied().fold(0.0, f64::max);
+    ticks(longest) as f64 * DT
+}
+
+/// Plans one arm's stops: an rsruckig instance, its input and trajectory, and the fixed sample
+/// buffer, all allocated once.
+#[derive(Debug, Clone)]
+pub struct StopPlanner {
+    otg: Ruckig<JOINTS, ThrowErrorHandler>,
+    input: InputParameter<JOINTS>,
+    trajectory: Trajectory<JOINTS>,
+    samples: Vec<Joints>,
+    capacity: usize,
+    dynamics: StopDynamics,
+}
+
+impl StopPlanner {
+    /// A planner for an arm with `limits` braking at `dynamics`, whose buffer holds a stop of
+    /// `longest_duration_s` (use the synchronised duration) or of the arm's own worst case,
+    /// whichever is longer.
+    pub fn new(
+        limits: &JointLimits,
+        dynamics: StopDynamics,
+        longest_duration_s: f64,
+    ) -> Result<Self, StopError> {
+        dynamics.check()?;
+        if !longest_duration_s.is_finite() || longest_duration_s < 0.0 {
+            return Err(StopError::BadDuration {
+                duration_s: longest_duration_s,
+                capacity: 0,
+            });
+        }
+        let own = worst_case_stop_duration(&[limits], dynamics);
+        let capacity = ticks(own.max(longest_duration_s)) + CAPACITY_MARGIN;
+        let mut input = InputParameter::new(None);
+        input.control_interface = ControlInterface::Velocity;
+        input.synchronization = Synchronization::Time;
+        input.target_velocity = DataArrayOrVec::Stack([0.0; JOINTS]);
+        input.target_acceleration = DataArrayOrVec::Stack([0.0; JOINTS]);
+        input.min_position = Some(DataArrayOrVec::Stack(limits.q_min));
+        input.max_position = Some(DataArrayOrVec::Stack(limits.q_max));
+        Ok(StopPlanner {
+            otg: Ruckig::new(None, DT),
+            input,
+            trajectory: Trajectory::new(None),
+            samples: Vec::with_capacity(capacity),
+            capacity,
+            dynamics,
+        })
+    }
+
+    /// Samples the buffer can hold.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The configured dynamics.
+    pub fn dynamics(&self) -> StopDynamics {
+        self.dynamics
+    }
+
+    /// The samples of the last successful [`StopPlanner::plan`] (the arm is at rest after the
+    /// last one; empty when it already was).
+    pub fn samples(&self) -> &[Joints] {
+        &self.samples
+    }
+
+    /// The time-optimal stop duration (s) from `from` at the configured dynamics: what each arm
+    /// contributes to [`common_stop_duration`].
+    pub fn time_optimal_duration(
+        &mut self,
+        limits: &JointLimits,
+        from: &CommandedState,
+    ) -> Result<f64, StopError> {
+        check_finite(from)?;
+        self.set_input(limits, from, self.dynamics, None);
+        self.otg
+            .calculate(&self.input, &mut self.trajectory)
+            .map_err(|e| StopError::Calculation(failure_of(&e)))?;
+        Ok(self.trajectory.get_duration())
+    }
+
+    /// Plans and verifies a stop from the state `checker` has reached (the arm's last command),
+    /// ending after `minimum_duration_s` (the common duration) unless a fallback rung is needed.
+    /// `limits` must be the limits `checker` checks against. On success the stop is in
+    /// [`StopPlanner::samples`].
+    pub fn plan(
+        &mut self,
+        limits: &JointLimits,
+        checker: &FciChecker<'_>,
+        minimum_duration_s: f64,
+    ) -> Result<StopPlan, StopError> {
+        if !minimum_duration_s.is_finite()
+            || minimum_duration_s < 0.0
+            || ticks(minimum_duration_s) > self.capacity
+        {
+            return Err(StopError::BadDuration {
+                duration_s: minimum_duration_s,
+                capacity: self.capacity,
+            });
+        }
+        let from = CommandedState::of(checker);
+        check_finite(&from)?;
+        let mut failures: [Option<RungFailure>; 4] = [None, None, None, None];
+        let configured = self.dynamics;
+        for (i, rung) in StopRung::LADDER.into_iter().enumerate() {
+            let (dynamics, duration) = match rung {
+                StopRung::Synchronised => (configured, Some(minimum_duration_s)),
+                StopRung::SynchronisedHardest => (StopDynamics::HARDEST, Some(minimum_duration_s)),
+                StopRung::TimeOptimal => (configured, None),
+                StopRung::TimeOptimalHardest => (StopDynamics::HARDEST, None),
+            };
+            let harder = dynamics.acceleration_fraction > configured.acceleration_fraction
+                || dynamics.jerk_fraction > configured.jerk_fraction;
+            if dynamics != configured && !harder {
+                failures[i] = Some(RungFailure::SameAsEarlier);
+                continue;
+            }
+            match self.attempt(limits, checker, &from, dynamics, duration) {
+                Ok(duration_s) => {
+                    return Ok(StopPlan {
+                        rung,
+                        requested_duration_s: duration.unwrap_or(0.0),
+                        duration_s,
+                        samples: self.samples.len(),
+                        failures,
+                    });
+                }
+                Err(f) => failures[i] = Some(f),
+            }
+        }
+        self.samples.clear();
+        Err(StopError::NoSafeStop { failures })
+    }
+
+    fn set_input(
+        &mut self,
+        limits: &JointLimits,
+        from: &CommandedState,
+        dynamics: StopDynamics,
+        minimum_duration_s: Option<f64>,
+    ) {
+        let mut p = [0.0; JOINTS];
+        let mut v = [0.0; JOINTS];
+        let mut a = [0.0; JOINTS];
+        let mut a_max = [0.0; JOINTS];
+        let mut j_max = [0.0; JOINTS];
+        let mut q_min = [0.0; JOINTS];
+        let mut q_max = [0.0; JOINTS];
+        for j in 0..JOINTS {
+            // The parabola through the last three commanded samples (see the module docs).
+            p[j] = from.q[j];
+            v[j] = from.dq[j] + from.ddq[j] * DT / 2.0;
+            a[j] = from.ddq[j];
+            a_max[j] = dynamics.acceleration(limits, j);
+            j_max[j] = dynamics.jerk(limits, j);
+            q_min[j] = inside(
+                limits.q_min[j] + POSITION_MARGIN,
+                p[j],
+                f64::min,
+                limits.q_min[j],
+            );
+            q_max[j] = inside(
+                limits.q_max[j] - POSITION_MARGIN,
+                p[j],
+                f64::max,
+                limits.q_max[j],
+            );
+        }
+        let input = &mut self.input;
+        input.current_position = DataArrayOrVec::Stack(p);
+        input.current_velocity = DataArrayOrVec::Stack(v);
+        input.current_acceleration = DataArrayOrVec::Stack(a);
+        input.max_acceleration = DataArrayOrVec::Stack(a_max);
+        input.max_jerk = DataArrayOrVec::Stack(j_max);
+        input.min_position = Some(DataArrayOrVec::Stack(q_min));
+        input.max_position = Some(DataArrayOrVec::Stack(q_max));
+        input.minimum_duration = minimum_duration_s;
+    }
+
+    /// One rung: calculate, sample into the buffer, verify. Returns the continuous duration.
+    fn attempt(
+        &mut self,
+        limits: &JointLimits,
+        checker: &FciChecker<'_>,
+        from: &CommandedState,
+        dynamics: StopDynamics,
+        minimum_duration_s: Option<f64>,
+    ) -> Result<f64, RungFailure> {
+        self.samples.clear();
+        self.set_input(limits, from, dynamics, minimum_duration_s);
+        self.otg
+            .calculate(&self.input, &mut self.trajectory)
+            .map_err(|e| failure_of(&e))?;
+        let duration = self.trajectory.get_duration();
+        let n = ticks(duration);
+        if n > self.capacity {
+            return Err(RungFailure::TooLong {
+                needed: n,
+                capacity: self.capacity,
+            });
+        }
+        let mut position = DataArrayOrVec::Stack([0.0; JOINTS]);
+        let mut section = None;
+        for m in 1..=n {
+            self.trajectory.at_time(
+                m as f64 * DT,
+                &mut Some(&mut position),
+                &mut None,
+                &mut None,
+                &mut None,
+                &mut section,
+            );
+            let mut q = [0.0; JOINTS];
+            q.copy_from_slice(&position);
+            self.samples.push(q);
+        }
+        let mut trial = checker.clone();
+        let mut first: Option<Violation> = None;
+        let last = self.samples.last().copied().unwrap_or(from.q);
+        for k in 0..n + STOP_TAIL {
+            let q = if k < n { &self.samples[k] } else { &last };
+            trial.step(q, k, true, &mut |v| {
+                if first.is_none() {
+                    first = Some(v);
+                }
+            });
+            if let Some(v) = first.take() {
+                self.samples.clear();
+                return Err(RungFailure::Violates(v));
+            }
+        }
+        Ok(duration)
+    }
+}
+
+fn check_finite(from: &CommandedState) -> Result<(), StopError> {
+    let finite = from
+        .q
+        .iter()
+        .chain(from.dq.iter())
+        .chain(from.ddq.iter())
+        .all(|v| v.is_finite());
+    if finite {
+        Ok(())
+    } else {
+        Err(StopError::NotFinite)
+    }
+}
+
+/// `candidate` if the current position `p` lies on the inner side of it (per `pick`), else the
+/// arm's own limit: never hand ruckig a limit the arm is already past.
+fn inside(candidate: f64, p: f64, pick: fn(f64, f64) -> f64, own: f64) -> f64 {
+    if pick(candidate, p) == candidate {
+        candidate
+    } else {
+        own
+    }
+}
+
+fn failure_of(e: &RuckigError) -> RungFailure {
+    match e {
+        RuckigError::ValidationError(_) => RungFailure::InvalidInput,
+        RuckigError::CalculatorError(m) if m.contains("position limits") => {
+            RungFailure::PositionLimits
+        }
+        RuckigError::CalculatorError(_) => RungFailure::NoProfile,
+    }
+}
