@@ -17,8 +17,28 @@ pub struct BilboConfig {
     pub planner: PlannerConfig,
     /// Bag metrics.
     pub perception: PerceptionConfig,
+    /// Human demonstration → cleaned bimanual hand path (the recording's processing).
+    pub demonstration: bilbo_demonstration::PipelineConfig,
+    /// Inverse kinematics of the hand path for both arms.
+    pub ik: IkConfig,
     /// User-defined bags beside the built-in A–E (`[[bags]]` tables).
     pub bags: Vec<bilbo_metrics::BagProfile>,
+}
+
+/// Inverse kinematics of a demonstration's hand path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IkConfig {
+    /// Fastest joint motion (rad/s) a demonstration may ask for between two samples; a larger
+    /// step is an IK branch jump and an error. The human fling exceeds the robots' limits (the
+    /// constrained DMP fixes that), so this is well above them.
+    pub max_joint_velocity: f64,
+    /// Configuration near which the left arm's first pose is solved (rad).
+    pub seed_left: [f64; 7],
+    /// Configuration near which the right arm's first pose is solved (rad).
+    pub seed_right: [f64; 7],
+    /// Weight of the singularity-distance term of the path IK (0 turns it off, ~5x faster).
+    pub singularity_weight: f64,
 }
 
 /// Perception settings.

@@ -61,6 +61,28 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
             });
         }
     }
+    positive(c.ik.max_joint_velocity, "ik.max_joint_velocity")?;
+    check(
+        c.ik.singularity_weight.is_finite() && c.ik.singularity_weight >= 0.0,
+        "ik.singularity_weight",
+        "a finite number >= 0",
+    )?;
+    for (key, seed) in [
+        ("ik.seed_left", &c.ik.seed_left),
+        ("ik.seed_right", &c.ik.seed_right),
+    ] {
+        check(
+            seed.iter().all(|v| v.is_finite()),
+            key,
+            "7 finite joint angles (rad)",
+        )?;
+    }
+    if let Err(e) = bilbo_demonstration::Pipeline::new(c.demonstration.clone()) {
+        return Err(Invalid {
+            key: "demonstration".into(),
+            expected: e.to_string(),
+        });
+    }
     let k = &c.planner.classical;
     check(
         (2..=5000).contains(&k.kernels),

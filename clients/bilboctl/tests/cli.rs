@@ -249,3 +249,59 @@ fn metrics_json_matches_the_reference_pipeline() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("frame.csv:2:0"), "{}", text(&o));
 }
+
+/// `plan --demo` on the real two-hand recording writes both arms' trajectories, the report and
+/// the figures, and both trajectories pass their own robot's limits.
+#[test]
+fn plan_from_the_real_recording_writes_both_arms() {
+    let Some(recording) =
+        bilbo_testdata::data_file("bilboctl plan --demo", "bilbo-demo/10l_bag_flip.csv")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan");
+    let o = bilboctl(&[
+        "plan",
+        "--demo",
+        recording.to_str().unwrap(),
+        "--method",
+        "tc",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "left.csv",
+        "right.csv",
+        "plan.json",
+        "plan.svg",
+        "plan_right.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(json["demonstration"]["samples"], 601);
+    assert_eq!(json["left"]["samples"], json["right"]["samples"]);
+    for (arm, robot) in [("left", "fer"), ("right", "fr3")] {
+        let o = bilboctl(&[
+            "verify",
+            out.join(format!("{arm}.csv")).to_str().unwrap(),
+            "--robot",
+            robot,
+        ]);
+        assert!(o.status.success(), "{arm}: {}", text(&o));
+    }
+    // --demo and --rate do not go together; a missing recording is bad input.
+    let o = bilboctl(&["plan", "--demo", "x.csv", "--rate", "120", "--out", "o"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = bilboctl(&[
+        "plan",
+        "--demo",
+        "/nonexistent.csv",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}

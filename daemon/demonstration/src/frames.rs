@@ -26,11 +26,11 @@ use crate::error::DemonstrationError;
 use crate::transform::{AxisAngle, RigidTransform};
 use bilbo_mocap::Pose;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// How the demonstration is placed in the world. (`AsCalibrated {}` is a struct variant because
 /// serde ignores `deny_unknown_fields` on unit variants of internally tagged enums.)
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Placement {
     /// The mocap frame is calibrated into the world: `world_from_mocap` alone places it.
@@ -40,7 +40,7 @@ pub enum Placement {
 }
 
 /// The frames of the set-up; see the module documentation.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FrameConfig {
     pub world_from_mocap: RigidTransform,

@@ -10,10 +10,10 @@
 
 use crate::error::DemonstrationError;
 use nalgebra::Vector3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// How the hand distance is measured (in the world frame).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "measure", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DistanceMeasure {
     /// The 3-D distance between the hands.

@@ -22,9 +22,9 @@ use crate::rotation_filter::{
 use crate::smoothing::{AUTHORS_WINDOW_SAMPLES, gaussian_smooth};
 use bilbo_mocap::{Pose, RigidBodyRecording};
 use nalgebra::{Isometry3, Point3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RotationFilterConfig {
     pub enabled: bool,
@@ -36,7 +36,7 @@ impl Default for RotationFilterConfig {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SmoothingConfig {
     pub enabled: bool,
@@ -53,7 +53,7 @@ impl Default for SmoothingConfig {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ResamplingConfig {
     pub enabled: bool,
@@ -69,7 +69,7 @@ impl Default for ResamplingConfig {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReachConfig {
     pub enabled: bool,
@@ -88,7 +88,7 @@ impl Default for ReachConfig {
 }
 
 /// Everything the pipeline does, as read from the `[demonstration]` part of a config file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PipelineConfig {
     /// Rigid-body names of the hands in the recording.

@@ -26,10 +26,10 @@
 use crate::error::DemonstrationError;
 use bilbo_mocap::{Pose, Provenance, RigidBodyRecording, RigidBodyTrack};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The fling's parameters; the defaults approximate the real take.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SyntheticFling {
     pub duration_s: f64,

@@ -4,10 +4,10 @@
 
 use crate::error::DemonstrationError;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A rotation by `angle_deg` about `axis` (any non-zero length; normalised).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AxisAngle {
     pub axis: [f64; 3],
@@ -54,7 +54,7 @@ impl AxisAngle {
 }
 
 /// A rigid transform `parent_from_child`: rotation then translation.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RigidTransform {
     pub translation_m: [f64; 3],

@@ -6,6 +6,20 @@ use bilbo_trajectory::Violation;
 /// A plan that could not be produced or would not be executable.
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
+    /// The recording could not be read.
+    #[error(transparent)]
+    Mocap(#[from] bilbo_mocap::MocapError),
+    /// The recording could not be processed into a hand path.
+    #[error("demonstration: {0}")]
+    Demonstration(#[from] bilbo_demonstration::DemonstrationError),
+    /// The hand path cannot be followed by an arm.
+    #[error("{arm} arm inverse kinematics: {source}")]
+    Kinematics {
+        /// "left" / "right".
+        arm: &'static str,
+        /// What failed, with the sample index and pose where it applies.
+        source: bilbo_kinematics::KinematicsError,
+    },
     /// The trajectory generator failed.
     #[error(transparent)]
     Dmp(#[from] DmpError),

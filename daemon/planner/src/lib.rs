@@ -3,9 +3,11 @@
 
 pub mod compare;
 pub mod error;
+pub mod from_recording;
 pub mod plan;
 pub mod report;
 
 pub use error::PlanError;
-pub use plan::{ArmPlan, plan_joint_demo, rest_tolerance};
+pub use from_recording::{DemonstrationSummary, JointDemos, joint_demos_from_motive};
+pub use plan::{ArmInput, ArmPlan, plan_arms, plan_bimanual, plan_joint_demo, rest_tolerance};
 pub use report::PlanReport;

@@ -1,12 +1,13 @@
-//! The planning pipeline for one arm: joint-space demonstration → fitted primitive →
-//! constrained trajectory → verification against the envelope and each arm's own limits.
+//! The planning pipeline: joint-space demonstration(s) → fitted primitive → constrained
+//! trajectory → verification against each arm's envelope and own limits. One arm, or both arms
+//! of the bimanual primitive planned together so they share one timeline.
 
 use std::time::Instant;
 
 use bilbo_config::{BilboConfig, JOINTS, JointLimits, Method};
 use bilbo_dmp::classical::{ClassicalDmp, StopRule, rollout_constant_tau};
-use bilbo_dmp::{OptDmp, plan_tau, plan_tc};
-use bilbo_trajectory::{JointDemo, JointTrajectory, RestTolerance, Verification, verify};
+use bilbo_dmp::{ArmSlot, OptDmp, plan_tau_arms, plan_tc_arms};
+use bilbo_trajectory::{JointDemo, JointTrajectory, Joints, RestTolerance, verify};
 use serde_json::json;
 
 use crate::compare::{deviation_at_equal_phase, rmse_vs_demo};
@@ -20,8 +21,23 @@ pub struct ArmPlan {
     pub trajectory: JointTrajectory,
     /// The method's unconstrained reproduction of the demonstration (for comparison figures).
     pub unconstrained: JointTrajectory,
-    /// What `plan.json` holds.
+    /// What `plan.json` holds for this arm.
     pub report: PlanReport,
+}
+
+/// One arm to plan.
+#[derive(Debug, Clone)]
+pub struct ArmInput<'a> {
+    /// "left" / "right" (for messages).
+    pub name: &'static str,
+    /// Its joint-space demonstration.
+    pub demo: &'a JointDemo,
+    /// The planner envelope it is planned against.
+    pub envelope: JointLimits,
+    /// The arm's own limits: the plan must pass them.
+    pub robot: JointLimits,
+    /// Further limits to report peaks against (e.g. the other arm's).
+    pub also_report: Vec<JointLimits>,
 }
 
 fn ms(since: Instant) -> f64 {
@@ -44,170 +60,325 @@ pub fn plan_joint_demo(
     method: Method,
     config: &BilboConfig,
 ) -> Result<ArmPlan, PlanError> {
+    let (left, right) = config.arm_limits();
+    let arm = ArmInput {
+        name: "left",
+        demo,
+        envelope: config.planner_envelopes().0,
+        robot: left,
+        also_report: vec![right],
+    };
+    let mut plans = plan_arms(&[arm], method, config)?;
+    Ok(plans.remove(0))
+}
+
+/// Plans both arms of the bimanual primitive (left, right), each against its own envelope and
+/// limits, on one shared timeline: the classical methods run one 14-DoF DMP (one phase, one τ);
+/// Opt-DMP solves each arm and re-solves the shorter one at the longer τ.
+pub fn plan_bimanual(
+    left: &JointDemo,
+    right: &JointDemo,
+    method: Method,
+    config: &BilboConfig,
+) -> Result<(ArmPlan, ArmPlan), PlanError> {
+    let (left_limits, right_limits) = config.arm_limits();
+    let (left_env, right_env) = config.planner_envelopes();
+    let arms = [
+        ArmInput {
+            name: "left",
+            demo: left,
+            envelope: left_env,
+            robot: left_limits,
+            also_report: vec![],
+        },
+        ArmInput {
+            name: "right",
+            demo: right,
+            envelope: right_env,
+            robot: right_limits,
+            also_report: vec![],
+        },
+    ];
+    let mut plans = plan_arms(&arms, method, config)?;
+    let r = plans.remove(1);
+    let l = plans.remove(0);
+    Ok((l, r))
+}
+
+/// What a method produced for one arm, before verification.
+struct Generated {
+    trajectory: JointTrajectory,
+    unconstrained: JointTrajectory,
+    deviation: Joints,
+    rmse: Joints,
+    status: String,
+    details: serde_json::Value,
+    warnings: Vec<String>,
+}
+
+/// Plans one or two arms together.
+pub fn plan_arms(
+    arms: &[ArmInput<'_>],
+    method: Method,
+    config: &BilboConfig,
+) -> Result<Vec<ArmPlan>, PlanError> {
     let started = Instant::now();
-    let envelope = config.planner_envelopes().0;
     let rest = rest_tolerance(config);
+    let mut timings = Timings::default();
+    let generated = match method {
+        Method::None | Method::Opt => generate_opt(arms, method, config, &mut timings)?,
+        Method::Tau | Method::Tc => match arms.len() {
+            1 => generate_classical::<JOINTS>(arms, method, config, rest, &mut timings)?,
+            2 => generate_classical::<{ 2 * JOINTS }>(arms, method, config, rest, &mut timings)?,
+            n => {
+                return Err(PlanError::Dmp(bilbo_dmp::DmpError::Demo(format!(
+                    "{n} arms; the planner drives one or two"
+                ))));
+            }
+        },
+    };
+
+    let t = Instant::now();
+    let mut out = Vec::with_capacity(arms.len());
+    for (arm, g) in arms.iter().zip(generated) {
+        let env_v = verify(&g.trajectory.positions, &arm.envelope, rest, None);
+        let own = verify(&g.trajectory.positions, &arm.robot, rest, None);
+        let mut warnings = g.warnings;
+        if method != Method::None
+            && let Some(v) = &own.first_violation
+        {
+            return Err(PlanError::NotExecutable {
+                method: method_name(method),
+                arm: arm.name,
+                robot: arm.robot.name.clone(),
+                violation: v.clone(),
+            });
+        }
+        if method == Method::None && !own.passed() {
+            warnings.push(
+                "the unconstrained reproduction is not executable (as expected): see `robots`"
+                    .into(),
+            );
+        }
+        let mut robots = vec![PeakRatios::from(&own)];
+        for l in &arm.also_report {
+            robots.push(PeakRatios::from(&verify(
+                &g.trajectory.positions,
+                l,
+                rest,
+                None,
+            )));
+        }
+        let duration = g.trajectory.duration();
+        let demo_duration = arm.demo.duration();
+        out.push(ArmPlan {
+            report: PlanReport {
+                method: method.name().to_string(),
+                duration_s: duration,
+                demo_duration_s: demo_duration,
+                slowdown_percent: (duration - demo_duration) / demo_duration * 100.0,
+                samples: g.trajectory.len(),
+                solver_status: g.status,
+                envelope: PeakRatios::from(&env_v),
+                robots,
+                max_deviation_from_unconstrained: g.deviation,
+                unconstrained_rmse_vs_demo: g.rmse,
+                details: g.details,
+                warnings,
+                timings: Timings::default(),
+            },
+            trajectory: g.trajectory,
+            unconstrained: g.unconstrained,
+        });
+    }
+    timings.verify_ms = ms(t);
+    timings.total_ms = ms(started);
+    for p in &mut out {
+        p.report.timings = timings.clone();
+    }
+    Ok(out)
+}
+
+fn generate_opt(
+    arms: &[ArmInput<'_>],
+    method: Method,
+    config: &BilboConfig,
+    timings: &mut Timings,
+) -> Result<Vec<Generated>, PlanError> {
+    let cfg = &config.planner.opt;
+    let t = Instant::now();
+    let dmps = arms
+        .iter()
+        .map(|a| OptDmp::fit(a.demo, cfg))
+        .collect::<Result<Vec<_>, _>>()?;
+    timings.fit_ms = ms(t);
+    let unconstrained: Vec<JointTrajectory> = dmps
+        .iter()
+        .map(|d| d.unconstrained(d.demo_duration, None))
+        .collect();
+    let rmse: Vec<Joints> = unconstrained
+        .iter()
+        .zip(arms)
+        .map(|(u, a)| rmse_vs_demo(&u.positions, a.demo))
+        .collect();
+    if method == Method::None {
+        return Ok(unconstrained
+            .into_iter()
+            .zip(rmse)
+            .map(|(u, r)| Generated {
+                trajectory: u.clone(),
+                unconstrained: u,
+                deviation: [0.0; JOINTS],
+                rmse: r,
+                status: "n/a".into(),
+                details: json!({}),
+                warnings: vec![],
+            })
+            .collect());
+    }
+    let t = Instant::now();
+    let mut plans = dmps
+        .iter()
+        .zip(arms)
+        .map(|(d, a)| d.plan(&a.envelope, cfg, None, None))
+        .collect::<Result<Vec<_>, _>>()?;
+    // One timeline: an arm whose QP had to be lengthened sets τ for all.
+    let tau = plans.iter().map(|p| p.tau).fold(0.0, f64::max);
+    for (i, p) in plans.iter_mut().enumerate() {
+        if p.tau < tau {
+            let mut again = dmps[i].plan(&arms[i].envelope, cfg, Some(tau), None)?;
+            again.warnings.push(format!(
+                "re-solved at tau = {tau:.3} s to stay synchronised"
+            ));
+            *p = again;
+        }
+    }
+    timings.solve_ms = ms(t);
+    Ok(plans
+        .into_iter()
+        .zip(unconstrained)
+        .zip(rmse)
+        .map(|((p, u), r)| {
+            let status = if p.joints.iter().all(|j| j.status == "Solved") {
+                "Solved"
+            } else {
+                "AlmostSolved"
+            };
+            Generated {
+                details: json!({
+                    "tau_s": p.tau,
+                    "kernels": cfg.kernels,
+                    "constraint_grid": cfg.constraint_grid,
+                    "strategy": cfg.strategy,
+                    "jerk": cfg.jerk,
+                    "joints": p.joints,
+                }),
+                trajectory: p.trajectory,
+                unconstrained: u,
+                deviation: p.max_deviation,
+                rmse: r,
+                status: status.into(),
+                warnings: p.warnings,
+            }
+        })
+        .collect())
+}
+
+fn generate_classical<const N: usize>(
+    arms: &[ArmInput<'_>],
+    method: Method,
+    config: &BilboConfig,
+    rest: RestTolerance,
+    timings: &mut Timings,
+) -> Result<Vec<Generated>, PlanError> {
     let classical = &config.planner.classical;
     let settle = StopRule::Settled {
         position: classical.settle_position,
         velocity: classical.settle_velocity,
     };
-    let mut timings = Timings::default();
-    let mut warnings = Vec::new();
-
-    let (trajectory, unconstrained, deviation, rmse, status, details) = match method {
-        Method::None | Method::Opt => {
-            let t = Instant::now();
-            let dmp = OptDmp::fit(demo, &config.planner.opt)?;
-            timings.fit_ms = ms(t);
-            let unconstrained = dmp.unconstrained(dmp.demo_duration, None);
-            let rmse = rmse_vs_demo(&unconstrained.positions, demo);
-            if method == Method::None {
-                (
-                    unconstrained.clone(),
-                    unconstrained,
-                    [0.0; JOINTS],
-                    rmse,
-                    "n/a".to_string(),
-                    json!({}),
-                )
-            } else {
-                let t = Instant::now();
-                let plan = dmp.plan(&envelope, &config.planner.opt, None, None)?;
-                timings.solve_ms = ms(t);
-                warnings.extend(plan.warnings.iter().cloned());
-                let status = if plan.joints.iter().all(|j| j.status == "Solved") {
-                    "Solved".to_string()
-                } else {
-                    "AlmostSolved".to_string()
-                };
-                let details = json!({
-                    "tau_s": plan.tau,
-                    "kernels": config.planner.opt.kernels,
-                    "constraint_grid": config.planner.opt.constraint_grid,
-                    "strategy": config.planner.opt.strategy,
-                    "jerk": config.planner.opt.jerk,
-                    "joints": plan.joints,
-                });
-                (
-                    plan.trajectory,
-                    unconstrained,
-                    plan.max_deviation,
-                    rmse,
-                    status,
-                    details,
-                )
-            }
-        }
-        Method::Tau | Method::Tc => {
-            let t = Instant::now();
-            let dmp = ClassicalDmp::<JOINTS>::fit(demo.rate_hz, &demo.positions, classical)?;
-            let nominal = rollout_constant_tau(&dmp, dmp.tau0, settle, classical.max_duration)?;
-            timings.fit_ms = ms(t);
-            let nominal_traj = nominal.trajectory();
-            let nominal_phases: Vec<f64> = nominal.samples.iter().map(|s| s.s).collect();
-            let rmse = rmse_vs_demo(&nominal_traj.positions, demo);
-            let t = Instant::now();
-            let (traj, phases, details) = if method == Method::Tau {
-                let p = plan_tau(
-                    &dmp,
-                    &envelope,
-                    rest,
-                    &config.planner.tau,
-                    settle,
-                    classical.max_duration,
-                )?;
-                let d = json!({
-                    "tau_factor": p.factor,
-                    "initial_factor": p.initial_factor,
-                    "attempts": p.attempts,
-                    "kernels": classical.kernels,
-                });
-                (p.trajectory, p.phases, d)
-            } else {
-                let p = plan_tc(
-                    &dmp,
-                    &envelope,
-                    rest,
-                    &config.planner.tc,
-                    settle,
-                    classical.max_duration,
-                )?;
-                let d = json!({
-                    "gamma_a": p.gamma_a,
-                    "attempts": p.attempts,
-                    "max_tau_s": p.max_tau,
-                    "kernels": classical.kernels,
-                });
-                (p.trajectory, p.phases, d)
-            };
-            timings.solve_ms = ms(t);
+    let first = arms[0].demo;
+    if arms
+        .iter()
+        .any(|a| a.demo.positions.len() != first.positions.len() || a.demo.rate_hz != first.rate_hz)
+    {
+        return Err(PlanError::Dmp(bilbo_dmp::DmpError::Demo(
+            "the arms' demonstrations differ in length or rate; one DMP cannot drive them".into(),
+        )));
+    }
+    let rows: Vec<[f64; N]> = (0..first.positions.len())
+        .map(|k| std::array::from_fn(|d| arms[d / JOINTS].demo.positions[k][d % JOINTS]))
+        .collect();
+    let t = Instant::now();
+    let dmp = ClassicalDmp::<N>::fit(first.rate_hz, &rows, classical)?;
+    let nominal = rollout_constant_tau(&dmp, dmp.tau0, settle, classical.max_duration)?;
+    timings.fit_ms = ms(t);
+    let slots: Vec<ArmSlot<'_>> = arms
+        .iter()
+        .enumerate()
+        .map(|(i, a)| ArmSlot {
+            envelope: &a.envelope,
+            dofs: i * JOINTS..(i + 1) * JOINTS,
+        })
+        .collect();
+    let t = Instant::now();
+    let (trajectories, phases, details) = if method == Method::Tau {
+        let p = plan_tau_arms(
+            &dmp,
+            &slots,
+            rest,
+            &config.planner.tau,
+            settle,
+            classical.max_duration,
+        )?;
+        let d = json!({
+            "tau_factor": p.factor,
+            "initial_factor": p.initial_factor,
+            "attempts": p.attempts,
+            "kernels": classical.kernels,
+        });
+        (p.trajectories, p.phases, d)
+    } else {
+        let p = plan_tc_arms(
+            &dmp,
+            &slots,
+            rest,
+            &config.planner.tc,
+            settle,
+            classical.max_duration,
+        )?;
+        let d = json!({
+            "gamma_a": p.gamma_a,
+            "attempts": p.attempts,
+            "max_tau_s": p.max_tau,
+            "kernels": classical.kernels,
+        });
+        (p.trajectories, p.phases, d)
+    };
+    timings.solve_ms = ms(t);
+    let nominal_phases: Vec<f64> = nominal.samples.iter().map(|s| s.s).collect();
+    Ok(slots
+        .iter()
+        .zip(trajectories)
+        .zip(arms)
+        .map(|((slot, traj), arm)| {
+            let unconstrained = slot.trajectory(&nominal);
             let deviation = deviation_at_equal_phase(
                 &traj.positions,
                 &phases,
-                &nominal_traj.positions,
+                &unconstrained.positions,
                 &nominal_phases,
             );
-            (
-                traj,
-                nominal_traj,
+            Generated {
+                rmse: rmse_vs_demo(&unconstrained.positions, arm.demo),
+                trajectory: traj,
+                unconstrained,
                 deviation,
-                rmse,
-                "n/a".to_string(),
-                details,
-            )
-        }
-    };
-
-    let t = Instant::now();
-    let (left, right) = config.arm_limits();
-    let env_v = verify(&trajectory.positions, &envelope, rest, None);
-    let robot_v: Vec<(JointLimits, Verification)> = [left, right]
-        .into_iter()
-        .map(|l| {
-            let v = verify(&trajectory.positions, &l, rest, None);
-            (l, v)
+                status: "n/a".into(),
+                details: details.clone(),
+                warnings: vec![],
+            }
         })
-        .collect();
-    timings.verify_ms = ms(t);
-
-    if method != Method::None
-        && let Some(v) = &robot_v[0].1.first_violation
-    {
-        return Err(PlanError::NotExecutable {
-            method: method_name(method),
-            arm: "left",
-            robot: robot_v[0].0.name.clone(),
-            violation: v.clone(),
-        });
-    }
-    if method == Method::None && !robot_v[0].1.passed() {
-        warnings.push(
-            "the unconstrained reproduction is not executable (as expected): see `robots`".into(),
-        );
-    }
-    timings.total_ms = ms(started);
-    let duration = trajectory.duration();
-    let report = PlanReport {
-        method: method.name().to_string(),
-        duration_s: duration,
-        demo_duration_s: demo.duration(),
-        slowdown_percent: (duration - demo.duration()) / demo.duration() * 100.0,
-        samples: trajectory.len(),
-        solver_status: status,
-        envelope: PeakRatios::from(&env_v),
-        robots: robot_v.iter().map(|(_, v)| PeakRatios::from(v)).collect(),
-        max_deviation_from_unconstrained: deviation,
-        unconstrained_rmse_vs_demo: rmse,
-        details,
-        warnings,
-        timings,
-    };
-    Ok(ArmPlan {
-        trajectory,
-        unconstrained,
-        report,
-    })
+        .collect())
 }
 
 fn method_name(m: Method) -> &'static str {

@@ -134,3 +134,37 @@ fn opt_dmp_succeeds_on_a_fast_swing() {
     let tau = plan_joint_demo(&demo, Method::Tau, &config).unwrap();
     assert!(tau.report.duration_s > plan.report.duration_s);
 }
+
+/// Both arms planned together share one timeline (same number of samples) for every method, and
+/// each passes its own robot's limits.
+#[test]
+fn bimanual_plans_are_synchronised_and_executable() {
+    let spec = DemoSpec {
+        seconds: 1.5,
+        joints: vec![(0.5, 0.7, 1.0, false); JOINTS],
+    };
+    let config = bilbo_config::defaults().unwrap();
+    let left = build(&spec, &config);
+    let right_rows: Vec<Joints> = left
+        .positions
+        .iter()
+        .map(|r| {
+            let mut r = *r;
+            for j in [0, 2, 4, 6] {
+                r[j] = -r[j];
+            }
+            r
+        })
+        .collect();
+    let right = JointDemo::new(120.0, right_rows).unwrap();
+    for method in [Method::Tau, Method::Tc, Method::Opt] {
+        let (l, r) = bilbo_planner::plan_bimanual(&left, &right, method, &config)
+            .unwrap_or_else(|e| panic!("{method:?}: {e}"));
+        assert_eq!(l.trajectory.len(), r.trajectory.len(), "{method:?}");
+        let rest = rest_tolerance(&config);
+        for (plan, robot) in [(&l, RobotModel::Fer), (&r, RobotModel::Fr3)] {
+            let v = verify(&plan.trajectory.positions, &robot.limits(), rest, None);
+            assert!(v.passed(), "{method:?} {robot}: {:?}", v.first_violation);
+        }
+    }
+}
