@@ -16,56 +16,114 @@ use crate::robot::{Arm, ArmBackend, RobotModelCode};
 use crate::{Joints, WIRE_VERSION, validate};
 
 wire_code! {
-    /// What an arm is doing.
+    /// What an arm is doing (the modes of bilbo-arm's `ArmMode`, same names).
     pub enum ArmMode: "arm mode" {
-        /// Connected and holding still, not following setpoints.
+        /// Holding still, ready for a motion (FCI `Idle`).
         Idle = 1, "idle";
-        /// Following the setpoint stream.
-        Following = 2, "following";
-        /// The motion was aborted by an error; `error_flags` says which (Franka "Reflex" mode).
+        /// A joint-position motion is running: the arm follows the setpoint stream (FCI `Move`).
+        Moving = 2, "moving";
+        /// A reflex stopped the arm; `error_flags` says why (FCI `Reflex`).
         Error = 3, "error";
-        /// Automatic error recovery is running.
-        Recovering = 4, "recovering";
-        /// The user stop (external activation device) is pressed.
-        UserStopped = 5, "user_stopped";
+        /// The robot cannot take a motion for a reason outside the driver: user stop pressed,
+        /// guiding mode, recovery in progress (FCI `UserStopped`, `Guiding`, ...).
+        Unavailable = 4, "unavailable";
     }
 }
 
 wire_flags! {
-    /// The errors an arm reports. Bits 0–12 are the libfranka error names relevant to
-    /// joint-position streaming (franka.md §1.7, libfranka `errors.h`), which the simulated arm
-    /// raises under the same conditions as the real controller; bits 32+ are bilbo's own.
+    /// The errors an arm reports. Bits 0–40 are libfranka's 41 robot error flags **in
+    /// libfranka's wire order** (`research_interface::robot::Error`, as `franka::ERROR_NAMES` of
+    /// franka-rs 0.4 lists them; bit i = name i), so an FCI state's flags and the simulated
+    /// arm's (which raises the §1.7 ones under the same conditions, franka.md §1.6–1.7) go onto
+    /// the wire unchanged. Bits 41–47 are left for future libfranka flags; bits 48+ are bilbo's
+    /// own, raised by bilbo-arm, never by libfranka.
     pub struct ArmErrorFlags(u64) {
-        /// The first command was not the current (commanded) position.
-        JOINT_POSITION_MOTION_GENERATOR_START_POSE_INVALID = 0, "joint_position_motion_generator_start_pose_invalid";
-        /// A commanded position outside the joint limits.
-        JOINT_MOTION_GENERATOR_POSITION_LIMITS_VIOLATION = 1, "joint_motion_generator_position_limits_violation";
-        /// A commanded velocity (backward difference) outside the limits.
-        JOINT_MOTION_GENERATOR_VELOCITY_LIMITS_VIOLATION = 2, "joint_motion_generator_velocity_limits_violation";
-        /// The commanded acceleration exceeded its limit.
-        JOINT_MOTION_GENERATOR_VELOCITY_DISCONTINUITY = 3, "joint_motion_generator_velocity_discontinuity";
-        /// The commanded jerk exceeded its limit.
-        JOINT_MOTION_GENERATOR_ACCELERATION_DISCONTINUITY = 4, "joint_motion_generator_acceleration_discontinuity";
-        /// 20 or more consecutive command packets were lost or late (franka.md §2).
-        COMMUNICATION_CONSTRAINTS_VIOLATION = 5, "communication_constraints_violation";
-        /// An external joint torque exceeded the collision threshold.
+        /// A measured joint position left its limits (replaces the FCI position flag since libfranka 0.15). (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_POSITION_LIMITS_VIOLATION = 0, "joint_position_limits_violation";
+        /// libfranka `cartesian_position_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_POSITION_LIMITS_VIOLATION = 1, "cartesian_position_limits_violation";
+        /// The robot's self-collision avoidance stopped it. (franka.md §1.7: relevant to joint-position streaming.)
+        SELF_COLLISION_AVOIDANCE_VIOLATION = 2, "self_collision_avoidance_violation";
+        /// A measured joint velocity exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_VELOCITY_VIOLATION = 3, "joint_velocity_violation";
+        /// libfranka `cartesian_velocity_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_VELOCITY_VIOLATION = 4, "cartesian_velocity_violation";
+        /// libfranka `force_control_safety_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        FORCE_CONTROL_SAFETY_VIOLATION = 5, "force_control_safety_violation";
+        /// An external joint torque exceeded the collision threshold. (franka.md §1.7: relevant to joint-position streaming.)
         JOINT_REFLEX = 6, "joint_reflex";
-        /// An external Cartesian force exceeded the collision threshold.
+        /// An external Cartesian force exceeded the collision threshold. (franka.md §1.7: relevant to joint-position streaming.)
         CARTESIAN_REFLEX = 7, "cartesian_reflex";
-        /// The robot's self-collision avoidance stopped it.
-        SELF_COLLISION_AVOIDANCE_VIOLATION = 8, "self_collision_avoidance_violation";
-        /// The power limit was exceeded.
-        POWER_LIMIT_VIOLATION = 9, "power_limit_violation";
-        /// A joint torque left its range.
-        TAU_J_RANGE_VIOLATION = 10, "tau_j_range_violation";
-        /// A measured joint position left its limits (replaces the FCI position flag since 0.15).
-        JOINT_POSITION_LIMITS_VIOLATION = 11, "joint_position_limits_violation";
-        /// A measured joint velocity exceeded its limit.
-        JOINT_VELOCITY_VIOLATION = 12, "joint_velocity_violation";
+        /// libfranka `max_goal_pose_deviation_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        MAX_GOAL_POSE_DEVIATION_VIOLATION = 8, "max_goal_pose_deviation_violation";
+        /// libfranka `max_path_pose_deviation_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        MAX_PATH_POSE_DEVIATION_VIOLATION = 9, "max_path_pose_deviation_violation";
+        /// libfranka `cartesian_velocity_profile_safety_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_VELOCITY_PROFILE_SAFETY_VIOLATION = 10, "cartesian_velocity_profile_safety_violation";
+        /// The first command was not the current commanded position. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_POSITION_MOTION_GENERATOR_START_POSE_INVALID = 11, "joint_position_motion_generator_start_pose_invalid";
+        /// A commanded position outside the joint limits. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_MOTION_GENERATOR_POSITION_LIMITS_VIOLATION = 12, "joint_motion_generator_position_limits_violation";
+        /// A commanded velocity (backward difference) outside the limits. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_MOTION_GENERATOR_VELOCITY_LIMITS_VIOLATION = 13, "joint_motion_generator_velocity_limits_violation";
+        /// The commanded acceleration exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_MOTION_GENERATOR_VELOCITY_DISCONTINUITY = 14, "joint_motion_generator_velocity_discontinuity";
+        /// The commanded jerk exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        JOINT_MOTION_GENERATOR_ACCELERATION_DISCONTINUITY = 15, "joint_motion_generator_acceleration_discontinuity";
+        /// libfranka `cartesian_position_motion_generator_start_pose_invalid` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_POSITION_MOTION_GENERATOR_START_POSE_INVALID = 16, "cartesian_position_motion_generator_start_pose_invalid";
+        /// libfranka `cartesian_motion_generator_elbow_limit_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_ELBOW_LIMIT_VIOLATION = 17, "cartesian_motion_generator_elbow_limit_violation";
+        /// libfranka `cartesian_motion_generator_velocity_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_VELOCITY_LIMITS_VIOLATION = 18, "cartesian_motion_generator_velocity_limits_violation";
+        /// libfranka `cartesian_motion_generator_velocity_discontinuity` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_VELOCITY_DISCONTINUITY = 19, "cartesian_motion_generator_velocity_discontinuity";
+        /// libfranka `cartesian_motion_generator_acceleration_discontinuity` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_ACCELERATION_DISCONTINUITY = 20, "cartesian_motion_generator_acceleration_discontinuity";
+        /// libfranka `cartesian_motion_generator_elbow_sign_inconsistent` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_ELBOW_SIGN_INCONSISTENT = 21, "cartesian_motion_generator_elbow_sign_inconsistent";
+        /// libfranka `cartesian_motion_generator_start_elbow_invalid` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_START_ELBOW_INVALID = 22, "cartesian_motion_generator_start_elbow_invalid";
+        /// libfranka `force_controller_desired_force_tolerance_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        FORCE_CONTROLLER_DESIRED_FORCE_TOLERANCE_VIOLATION = 23, "force_controller_desired_force_tolerance_violation";
+        /// libfranka `start_elbow_sign_inconsistent` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        START_ELBOW_SIGN_INCONSISTENT = 24, "start_elbow_sign_inconsistent";
+        /// 20 or more consecutive command packets lost or late (franka.md §2). (franka.md §1.7: relevant to joint-position streaming.)
+        COMMUNICATION_CONSTRAINTS_VIOLATION = 25, "communication_constraints_violation";
+        /// The power limit was exceeded. (franka.md §1.7: relevant to joint-position streaming.)
+        POWER_LIMIT_VIOLATION = 26, "power_limit_violation";
+        /// libfranka `cartesian_motion_generator_joint_position_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_JOINT_POSITION_LIMITS_VIOLATION = 27, "cartesian_motion_generator_joint_position_limits_violation";
+        /// libfranka `cartesian_motion_generator_joint_velocity_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_JOINT_VELOCITY_LIMITS_VIOLATION = 28, "cartesian_motion_generator_joint_velocity_limits_violation";
+        /// libfranka `cartesian_motion_generator_joint_velocity_discontinuity` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_JOINT_VELOCITY_DISCONTINUITY = 29, "cartesian_motion_generator_joint_velocity_discontinuity";
+        /// libfranka `cartesian_motion_generator_joint_acceleration_discontinuity` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_MOTION_GENERATOR_JOINT_ACCELERATION_DISCONTINUITY = 30, "cartesian_motion_generator_joint_acceleration_discontinuity";
+        /// libfranka `cartesian_position_motion_generator_invalid_frame_flag` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_POSITION_MOTION_GENERATOR_INVALID_FRAME_FLAG = 31, "cartesian_position_motion_generator_invalid_frame_flag";
+        /// libfranka `controller_torque_discontinuity` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CONTROLLER_TORQUE_DISCONTINUITY = 32, "controller_torque_discontinuity";
+        /// libfranka `joint_p2p_insufficient_torque_for_planning` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        JOINT_P2P_INSUFFICIENT_TORQUE_FOR_PLANNING = 33, "joint_p2p_insufficient_torque_for_planning";
+        /// A joint torque left its range. (franka.md §1.7: relevant to joint-position streaming.)
+        TAU_J_RANGE_VIOLATION = 34, "tau_J_range_violation";
+        /// libfranka `instability_detected` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        INSTABILITY_DETECTED = 35, "instability_detected";
+        /// libfranka `joint_move_in_wrong_direction` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        JOINT_MOVE_IN_WRONG_DIRECTION = 36, "joint_move_in_wrong_direction";
+        /// libfranka `cartesian_spline_motion_generator_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        CARTESIAN_SPLINE_MOTION_GENERATOR_VIOLATION = 37, "cartesian_spline_motion_generator_violation";
+        /// libfranka `joint_via_motion_generator_planning_joint_limit_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        JOINT_VIA_MOTION_GENERATOR_PLANNING_JOINT_LIMIT_VIOLATION = 38, "joint_via_motion_generator_planning_joint_limit_violation";
+        /// libfranka `base_acceleration_initialization_timeout` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        BASE_ACCELERATION_INITIALIZATION_TIMEOUT = 39, "base_acceleration_initialization_timeout";
+        /// libfranka `base_acceleration_invalid_reading` (not raised by joint-position streaming; kept so the bit order is libfranka's).
+        BASE_ACCELERATION_INVALID_READING = 40, "base_acceleration_invalid_reading";
         /// bilbo: a setpoint read from the blackboard failed validation and was not applied.
-        SETPOINT_INVALID = 32, "setpoint_invalid";
+        SETPOINT_INVALID = 48, "setpoint_invalid";
         /// bilbo: the newest setpoint was older than the arm's watchdog limit.
-        SETPOINT_STALE = 33, "setpoint_stale";
+        SETPOINT_STALE = 49, "setpoint_stale";
     }
 }
 
@@ -167,9 +225,9 @@ impl ArmState {
                 at: Field::new(TY, "error_flags"),
                 reason: "mode error requires at least one error flag",
             }),
-            ArmMode::Following if !errors.is_empty() => Err(WireError::Inconsistent {
+            ArmMode::Moving if !errors.is_empty() => Err(WireError::Inconsistent {
                 at: Field::new(TY, "error_flags"),
-                reason: "an arm that is following setpoints cannot have error flags set",
+                reason: "a moving arm cannot have error flags set (an error aborts the motion)",
             }),
             _ => Ok(()),
         }

@@ -45,6 +45,9 @@
 //! - markers: buffer 8 frames for perception's aggregation; no history (old frames are stale).
 //! - events: history 32 so a late `bilboctl watch` sees the recent steps; buffer 64 so a
 //!   watcher that is descheduled for a moment loses nothing.
+//! - history is delivered by the *publisher*: a late subscriber gets it when the publisher
+//!   next sends or calls `UpdateConnections::update_connections()`. A publisher that sends
+//!   rarely (events, a trajectory) should call it on a slow timer, e.g. with its heartbeat.
 //! - request-response: the server holds at most `max_active_requests_per_client` requests per
 //!   client, so requests cannot overflow and are never overwritten; responses overwrite the
 //!   oldest unread one so a client that stopped reading cannot block the server.
