@@ -3,14 +3,14 @@
 //! by PyPI clarabel and osqp with numpy matrix building, and unconstrained rollouts with
 //! movement-primitives and pydmps) run right after, in the same minute, and their ratios print.
 //!
-//! `cargo run --release -p bilbo-dmp --example bench_table -- [--repeats N] [--peers PYTHON]`
+//! `cargo run --release -p bilbo-planner --example bench_table -- [--repeats N] [--peers PYTHON]`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
 
 use bilbo_config::ConstraintStrategy;
 
-#[path = "../benches/workloads.rs"]
+#[path = "../../dmp/benches/workloads.rs"]
 mod workloads;
 
 fn median_ms(repeats: usize, mut f: impl FnMut()) -> f64 {
@@ -46,6 +46,10 @@ fn main() {
     let points_dense = workloads::opt_points400(&i, ConstraintStrategy::Dense);
     let dmp14 = workloads::classical_14(&i);
     let (l, r) = workloads::verification_input(&i);
+    let tool = bilbo_kinematics::Tool::franka_hand();
+    let fk_q = [0.3, -0.4, 0.2, -2.1, 0.1, 1.9, 0.7];
+    let fk_pose = bilbo_kinematics::forward::tcp_pose(&fk_q, &tool);
+    let ik_limits = bilbo_kinematics::JointLimits::FER;
 
     let rows: Vec<(&str, f64, Option<f64>)> = vec![
         (
@@ -97,7 +101,40 @@ fn main() {
             }),
             Some(1.0),
         ),
+        (
+            "FK (TCP pose), per call, x1000",
+            median_ms(repeats, || {
+                for k in 0..1000 {
+                    let mut q = fk_q;
+                    q[0] += k as f64 * 1e-6;
+                    std::hint::black_box(bilbo_kinematics::forward::tcp_pose(&q, &tool));
+                }
+            }),
+            Some(1.0),
+        ),
+        (
+            "IK (analytic, all solutions), per call, x1000",
+            median_ms(repeats, || {
+                for _ in 0..1000 {
+                    let _ = std::hint::black_box(bilbo_kinematics::analytic_ik::solve(
+                        &fk_pose, fk_q[6], &tool, &ik_limits, &fk_q,
+                    ));
+                }
+            }),
+            Some(10.0),
+        ),
     ];
+    let mut rows = rows;
+    if let Some(rec) = bilbo_testdata::data_file("bench_table", "bilbo-demo/10l_bag_flip.csv") {
+        let config = bilbo_config::defaults().expect("defaults");
+        rows.push((
+            "recording -> both arms' joint demos (read, process, path IK)",
+            median_ms(repeats, || {
+                bilbo_planner::joint_demos_from_motive(&rec, &config).expect("real recording");
+            }),
+            Some(20.0),
+        ));
+    }
     println!("| workload | median ms | target ms | median / target |");
     println!("|---|---|---|---|");
     for (name, ms, target) in &rows {
@@ -108,7 +145,7 @@ fn main() {
     }
 
     let Some(python) = peers else { return };
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("peers/peers.py");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../dmp/peers/peers.py");
     let data = bilbo_testdata::data_dir_candidate();
     let out = std::process::Command::new(&python)
         .arg(&script)
