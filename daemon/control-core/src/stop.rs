@@ -350,10 +350,13 @@ impl StopPlanner {
         from: &CommandedState,
     ) -> Result<f64, StopError> {
         check_finite(from)?;
-        self.set_input(limits, from, self.dynamics, None);
-        self.otg
-            .calculate(&self.input, &mut self.trajectory)
-            .map_err(|e| StopError::Calculation(failure_of(&e)))?;
+        self.set_input(limits, from, self.dynamics, None, &[0.0; JOINTS]);
+        // The duration of the brake, wherever it ends: position limits only decide whether a
+        // synchronised stop of that length fits, which `plan` checks (and falls back from).
+        self.input.min_position = None;
+        self.input.max_position = None;
+        let result = self.otg.calculate(&self.input, &mut self.trajectory);
+        result.map_err(|e| StopError::Calculation(failure_of(&e)))?;
         Ok(self.trajectory.get_duration())
     }
 
@@ -416,6 +419,7 @@ impl StopPlanner {
         from: &CommandedState,
         dynamics: StopDynamics,
         minimum_duration_s: Option<f64>,
+        past_jerk: &Joints,
     ) {
         let mut p = [0.0; JOINTS];
         let mut v = [0.0; JOINTS];
@@ -425,10 +429,11 @@ impl StopPlanner {
         let mut q_min = [0.0; JOINTS];
         let mut q_max = [0.0; JOINTS];
         for j in 0..JOINTS {
-            // The parabola through the last three commanded samples (see the module docs).
+            // The cubic through the last three commanded samples with jerk `past_jerk` over
+            // them (see the module docs).
             p[j] = from.q[j];
-            v[j] = from.dq[j] + from.ddq[j] * DT / 2.0;
-            a[j] = from.ddq[j];
+            v[j] = from.dq[j] + from.ddq[j] * DT / 2.0 + past_jerk[j] * DT * DT / 3.0;
+            a[j] = from.ddq[j] + past_jerk[j] * DT;
             a_max[j] = dynamics.acceleration(limits, j);
             j_max[j] = dynamics.jerk(limits, j);
             q_min[j] = inside(
@@ -465,7 +470,33 @@ impl StopPlanner {
         minimum_duration_s: Option<f64>,
     ) -> Result<f64, RungFailure> {
         self.samples.clear();
-        self.set_input(limits, from, dynamics, minimum_duration_s);
+        // Pass 1: from the parabola (no jerk over the last samples), to learn the jerk the brake
+        // starts with.
+        self.set_input(limits, from, dynamics, minimum_duration_s, &[0.0; JOINTS]);
+        self.otg
+            .calculate(&self.input, &mut self.trajectory)
+            .map_err(|e| failure_of(&e))?;
+        let mut jerk = DataArrayOrVec::Stack([0.0; JOINTS]);
+        self.trajectory.at_time(
+            0.0,
+            &mut None,
+            &mut None,
+            &mut None,
+            &mut Some(&mut jerk),
+            &mut None,
+        );
+        // Pass 2: from the cubic whose jerk over the last samples is that initial jerk, so the
+        // first stop sample brakes with the profile's jerk rather than a sixth of it. The jerk is
+        // reduced where it would push the junction acceleration past the larger of the current
+        // one and the stop's limit.
+        let mut past_jerk = [0.0; JOINTS];
+        for j in 0..JOINTS {
+            let bound = from.ddq[j].abs().max(dynamics.acceleration(limits, j));
+            let wanted = if jerk[j].is_finite() { jerk[j] } else { 0.0 };
+            let a = (from.ddq[j] + wanted * DT).clamp(-bound, bound);
+            past_jerk[j] = (a - from.ddq[j]) / DT;
+        }
+        self.set_input(limits, from, dynamics, minimum_duration_s, &past_jerk);
         self.otg
             .calculate(&self.input, &mut self.trajectory)
             .map_err(|e| failure_of(&e))?;
