@@ -199,6 +199,19 @@ impl ArmState {
         ArmErrorFlags::decode(self.error_flags, Field::new("ArmState", "error_flags"))
     }
 
+    /// [`ArmState::validate`], and that the state was written by the `expected` arm (a reader
+    /// of `arm/left/state` must never act on the right arm's state).
+    pub fn validate_for(&self, expected: Arm) -> Result<(), WireError> {
+        self.validate()?;
+        if self.arm()? != expected {
+            return Err(WireError::Inconsistent {
+                at: Field::new("ArmState", "arm"),
+                reason: "the state comes from the other arm",
+            });
+        }
+        Ok(())
+    }
+
     /// Checks version, codes, flags, finiteness, ranges and the mode/error consistency.
     pub fn validate(&self) -> Result<(), WireError> {
         const TY: &str = "ArmState";

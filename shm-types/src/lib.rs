@@ -1,8 +1,87 @@
-//! The wire contract of bilbo.
+//! The wire contract of bilbo: every type that crosses a process boundary over iceoryx2 shared
+//! memory, the service names, the shared QoS, and the validation of everything read back.
+//!
+//! Every bilbo process (control, planner, perception, the arms, the mocap source, bilboctl)
+//! depends on this one crate, so a type, its layout and its iceoryx2 type name cannot drift
+//! apart between two binaries (iceoryx2 refuses a mismatch with `IncompatibleTypes`).
+//!
+//! # Rules every wire type follows
+//!
+//! - `#[repr(C)]`, `#[derive(ZeroCopySend)]` with an explicit `#[type_name("bilbo::v1::<Name>")]`
+//!   (the default name would carry this crate's path; a Python or C++ peer declares the same
+//!   name), plain data only: integers, `f64`, fixed arrays, [`FixedText`].
+//! - A leading `version: u32` = [`WIRE_VERSION`]; the service names carry it too (`…/v1/…`).
+//! - No Rust `enum` or `bool` fields: reading an invalid byte pattern into one is undefined
+//!   behaviour, and a peer can write any byte. Enums travel as `u8` codes, booleans as 0/1
+//!   bytes, flag sets as `u32`/`u64`; each has a checked decoder ([`codes`]). Code 0 is never
+//!   assigned, so a zeroed field is always rejected.
+//! - No implicit padding: reserved bytes are explicit fields that must be zero, and every
+//!   struct's size is asserted at compile time, so a ctypes or C mirror has exactly the same
+//!   layout.
+//! - A `validate(&self) -> Result<(), WireError>` that checks version, finiteness, plausible
+//!   ranges ([`bounds`]), codes, flag bits, counts against capacities, text (UTF-8, length,
+//!   zero padding) and cross-field consistency, and names type, field, element and index in the
+//!   error. **Validate everything read from shared memory before using it.** Validation never
+//!   allocates (proved by `tests/no_alloc.rs`), so the 1 kHz loops can use it.
+//! - `Default` is a blank with `version` set, to fill in — not a valid message (its codes are 0).
+//!
+//! # The services (names in [`services`], QoS in [`qos`], opening in [`open`])
+//!
+//! | service under `<prefix>/v1/` | pattern | payload | bytes | writer → readers |
+//! |---|---|---|---|---|
+//! | `trajectory` | pub/sub slice | [`BimanualSample`]`[]` + [`TrajectoryHeader`] | 224 / sample + 152 | planner → control |
+//! | `arm/<arm>/setpoint` | blackboard | [`JointSetpoint`] | 200 | control → arm |
+//! | `arm/<arm>/state` | blackboard | [`ArmState`] | 208 | arm → control |
+//! | `plan` | request-response | [`PlanRequest`] → [`PlanReply`] | 176 → 288 | control, bilboctl → planner |
+//! | `episode` | request-response | [`EpisodeCommand`] → [`EpisodeReply`] | 56 → 288 | bilboctl → control |
+//! | `bag_metrics` | pub/sub | [`BagMetricsMsg`] | 144 | perception → control |
+//! | `markers` | pub/sub | [`MarkerFrame`] | 12 320 | mocap → perception |
+//! | `events` | pub/sub | [`EpisodeEvent`] | 448 | control → bilboctl |
+//! | `heartbeat/<process>` | pub/sub | [`Heartbeat`] | 32 | each process → control |
+//!
+//! Per-tick data (setpoints, arm states) goes through blackboards because a blackboard update
+//! makes no heap allocation and no syscall, while every pub/sub loan allocates once in iceoryx2
+//! 0.10 (iceoryx2.md addendum, realtime.md §9). Each arm has its own setpoint and state
+//! blackboard: a blackboard has exactly one writer port, and each arm is driven by its own
+//! real-time thread (and ipc ports are `!Send`), so one service per arm keeps one writer per
+//! thread.
+//!
+//! # Shared memory, measured
+//!
+//! Apparent sizes in `/dev/shm` (iceoryx2 0.10.0, this crate's tests on a 2-vCPU VM; pages
+//! are touched lazily, so resident memory is what was written):
+//!
+//! - Trajectory, production QoS ([`qos::TRAJECTORY`]: 8 chunks × 30 000 samples × 224 B):
+//!   data segment 53 761 782 B (53.8 MB); after sending one full 30 000-sample plan
+//!   6.73 MB were allocated.
+//! - Trajectory, tight QoS (1 subscriber, buffer 1, borrow 1, no history, 1 loan = 3 chunks
+//!   of 20 000 samples): data segment 13 440 762 B (13.4 MB), 4.49 MB allocated after one
+//!   20 000-sample send.
+//! - All services of one stack with one writer and one reader each: 54.39 MB apparent, of
+//!   which 53.76 MB is the trajectory segment; markers 0.40 MB, events 0.15 MB, the rest
+//!   below 20 kB each.
+//!
+//! Reproduce: `cargo test -p bilbo-shm-types --test trajectory_slice --test shm_budget --
+//! --nocapture`. `/dev/shm` must hold at least ~60 MB per stack (Docker's 64 MB default is
+//! too tight).
+//!
+//! # Python and other languages
+//!
+//! A `ctypes.Structure` with the same fields in the same order and a static
+//! `type_name()` returning `"bilbo::v1::<Name>"` reads these types (iceoryx2.md §3.1). For
+//! the trajectory slice, iceoryx2 0.10.0's Python `Slice.len()` returns bytes, not elements
+//! (#1533): take the count from [`TrajectoryHeader::samples`] and build the array over the
+//! payload pointer.
+//!
+//! # Isolation
+//!
+//! Service names live under a prefix ([`ServiceNames::new`]), so two stacks on one host never
+//! see each other's services; iceoryx2 domains ([`domain`]: `global.prefix`, `root-path`)
+//! isolate everything, which is what tests use (one domain per test, cleaned up after).
 
 pub mod arm_state;
 pub mod bounds;
-pub(crate) mod codes;
+pub mod codes;
 pub mod domain;
 pub mod episode;
 pub mod error;

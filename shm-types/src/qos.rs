@@ -28,14 +28,14 @@
 //! | service | pattern | writers | readers | history | buffer | borrowed | loans | overflow |
 //! |---|---|---|---|---|---|---|---|---|
 //! | trajectory | pub/sub slice | 1 planner | 2 (control + observer) | 1 | 1 | 2 | 1 | safe |
-//! | arm/<arm>/setpoint | blackboard | 1 control | 4 | – | – | – | – | latest value |
-//! | arm/<arm>/state | blackboard | 1 arm | 4 | – | – | – | – | latest value |
+//! | `arm/<arm>/setpoint` | blackboard | 1 control | 4 | – | – | – | – | latest value |
+//! | `arm/<arm>/state` | blackboard | 1 arm | 4 | – | – | – | – | latest value |
 //! | plan | req/resp | 1 planner | 2 clients | – | 2 responses | 1 | 1 | responses safe |
 //! | episode | req/resp | 1 control | 4 clients | – | 2 responses | 1 | 1 | responses safe |
 //! | bag_metrics | pub/sub | 1 perception | 4 | 1 | 8 | 2 | 2 | safe |
 //! | markers | pub/sub | 1 mocap | 3 | 0 | 8 | 2 | 2 | safe |
 //! | events | pub/sub | 1 control | 4 | 32 | 64 | 2 | 2 | safe |
-//! | heartbeat/<process> | pub/sub | 1 | 4 | 1 | 2 | 1 | 1 | safe |
+//! | `heartbeat/<process>` | pub/sub | 1 | 4 | 1 | 2 | 1 | 1 | safe |
 //!
 //! - trajectory: history 1 so a restarted control gets the last plan; borrowed 2 so the
 //!   control can hold the running plan while it receives the next; buffer 1 because only the

@@ -117,6 +117,15 @@ fn corrupted_setpoints_and_arm_states_are_rejected() {
         |v| v.mode = ArmMode::Error.code() => "error_flags", WireError::Inconsistent { .. },
         |v| { v.seq = 0; v.q = [0.0; 7]; v.dq = [0.0; 7]; v.q_commanded = [0.0; 7] } => "seq", WireError::Inconsistent { .. },
     );
+    // A state of the right arm read from the left arm's service is refused.
+    let right = pipe.carry(samples::arm_state(3));
+    right.validate_for(Arm::Right).unwrap();
+    let err = right.validate_for(Arm::Left).unwrap_err();
+    assert_eq!(err.at().name, "arm");
+    assert_eq!(
+        err.to_string(),
+        "ArmState.arm: the state comes from the other arm"
+    );
 }
 
 #[test]
