@@ -36,6 +36,10 @@
 //! `tests/zero_alloc.rs`). A rung that rsruckig *fails* to calculate allocates its error message
 //! (rsruckig formats it before handing it to the error handler); that happens only on a fallback.
 
+// The errors carry each rung's reason by value: they are built on the 1 kHz path, where boxing
+// them would allocate.
+#![allow(clippy::result_large_err)]
+
 use bilbo_config::{JOINTS, JointLimits};
 use bilbo_trajectory::{DT, FciChecker, Joints, Violation};
 use rsruckig::prelude::{
@@ -52,10 +56,6 @@ pub const STOP_TAIL: usize = 3;
 
 /// Extra buffer samples beyond the computed bound (rounding of durations to ticks).
 const CAPACITY_MARGIN: usize = 4;
-
-/// Ruckig keeps positions within `1e-8·max(1, |limit|)` of a position limit; the planner hands it
-/// limits this much inside the arm's so the strict FCI position check cannot be grazed.
-const POSITION_MARGIN: f64 = 1e-7;
 
 /// How hard a stop brakes: fractions of the arm's acceleration and jerk limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -91,6 +91,12 @@ impl StopDynamics {
             }
         }
         Ok(())
+    }
+
+    /// True if either fraction is larger than `other`'s.
+    pub fn is_harder_than(&self, other: &StopDynamics) -> bool {
+        self.acceleration_fraction > other.acceleration_fraction
+            || self.jerk_fraction > other.jerk_fraction
     }
 
     fn acceleration(&self, limits: &JointLimits, j: usize) -> f64 {
@@ -139,12 +145,14 @@ pub enum StopError {
     /// No rung of the fallback ladder produced a stop that passes the FCI check.
     #[error(
         "no stop from this state passes the FCI check: synchronised: {}; synchronised at the \
-         hardest dynamics: {}; time-optimal: {}; time-optimal at the hardest dynamics: {}",
-        show(&.failures[0]), show(&.failures[1]), show(&.failures[2]), show(&.failures[3])
+         hardest dynamics: {}; time-optimal: {}; time-optimal at the hardest dynamics: {}; \
+         each joint on its own at the hardest dynamics: {}",
+        show(&.failures[0]), show(&.failures[1]), show(&.failures[2]), show(&.failures[3]),
+        show(&.failures[4])
     )]
     NoSafeStop {
         /// Why each rung failed, in ladder order (`None`: rung skipped).
-        failures: [Option<RungFailure>; 4],
+        failures: [Option<RungFailure>; RUNGS],
     },
 }
 
@@ -167,15 +175,24 @@ pub enum StopRung {
     TimeOptimal,
     /// The time-optimal stop at [`StopDynamics::HARDEST`].
     TimeOptimalHardest,
+    /// Every joint brakes time-optimally on its own (`Synchronization::None`) at the hardest
+    /// dynamics: the shortest stopping distance of every joint. Synchronising the joints of an
+    /// arm stretches the faster joints' brakes to the slowest one's duration, which can carry a
+    /// joint near its limit past it.
+    Independent,
 }
+
+/// Rungs of the ladder.
+pub const RUNGS: usize = 5;
 
 impl StopRung {
     /// The ladder, in order.
-    pub const LADDER: [StopRung; 4] = [
+    pub const LADDER: [StopRung; RUNGS] = [
         StopRung::Synchronised,
         StopRung::SynchronisedHardest,
         StopRung::TimeOptimal,
         StopRung::TimeOptimalHardest,
+        StopRung::Independent,
     ];
 
     /// True for the rungs that keep the common duration.
@@ -191,9 +208,6 @@ pub enum RungFailure {
     /// rsruckig rejected the input.
     #[error("rsruckig rejected the input")]
     InvalidInput,
-    /// rsruckig found no profile that keeps the position limits.
-    #[error("no profile within the position limits")]
-    PositionLimits,
     /// rsruckig found no profile for another reason.
     #[error("rsruckig found no profile")]
     NoProfile,
@@ -226,7 +240,7 @@ pub struct StopPlan {
     /// Samples in the buffer: the arm is at rest after the last one.
     pub samples: usize,
     /// Why the earlier rungs were not used (index = rung order; `None` for rungs not tried).
-    pub failures: [Option<RungFailure>; 4],
+    pub failures: [Option<RungFailure>; RUNGS],
 }
 
 impl StopPlan {
@@ -286,6 +300,7 @@ pub struct StopPlanner {
     otg: Ruckig<JOINTS, ThrowErrorHandler>,
     input: InputParameter<JOINTS>,
     trajectory: Trajectory<JOINTS>,
+    parabola: Trajectory<JOINTS>,
     samples: Vec<Joints>,
     capacity: usize,
     dynamics: StopDynamics,
@@ -314,12 +329,11 @@ impl StopPlanner {
         input.synchronization = Synchronization::Time;
         input.target_velocity = DataArrayOrVec::Stack([0.0; JOINTS]);
         input.target_acceleration = DataArrayOrVec::Stack([0.0; JOINTS]);
-        input.min_position = Some(DataArrayOrVec::Stack(limits.q_min));
-        input.max_position = Some(DataArrayOrVec::Stack(limits.q_max));
         Ok(StopPlanner {
             otg: Ruckig::new(None, DT),
             input,
             trajectory: Trajectory::new(None),
+            parabola: Trajectory::new(None),
             samples: Vec::with_capacity(capacity),
             capacity,
             dynamics,
@@ -351,10 +365,7 @@ impl StopPlanner {
     ) -> Result<f64, StopError> {
         check_finite(from)?;
         self.set_input(limits, from, self.dynamics, None, &[0.0; JOINTS]);
-        // The duration of the brake, wherever it ends: position limits only decide whether a
-        // synchronised stop of that length fits, which `plan` checks (and falls back from).
-        self.input.min_position = None;
-        self.input.max_position = None;
+        self.input.synchronization = Synchronization::Time;
         let result = self.otg.calculate(&self.input, &mut self.trajectory);
         result.map_err(|e| StopError::Calculation(failure_of(&e)))?;
         Ok(self.trajectory.get_duration())
@@ -381,22 +392,34 @@ impl StopPlanner {
         }
         let from = CommandedState::of(checker);
         check_finite(&from)?;
-        let mut failures: [Option<RungFailure>; 4] = [None, None, None, None];
+        let mut failures: [Option<RungFailure>; RUNGS] = [None, None, None, None, None];
         let configured = self.dynamics;
         for (i, rung) in StopRung::LADDER.into_iter().enumerate() {
-            let (dynamics, duration) = match rung {
-                StopRung::Synchronised => (configured, Some(minimum_duration_s)),
-                StopRung::SynchronisedHardest => (StopDynamics::HARDEST, Some(minimum_duration_s)),
-                StopRung::TimeOptimal => (configured, None),
-                StopRung::TimeOptimalHardest => (StopDynamics::HARDEST, None),
+            let hardest = if StopDynamics::HARDEST.is_harder_than(&configured) {
+                StopDynamics::HARDEST
+            } else {
+                configured
             };
-            let harder = dynamics.acceleration_fraction > configured.acceleration_fraction
-                || dynamics.jerk_fraction > configured.jerk_fraction;
-            if dynamics != configured && !harder {
+            let (dynamics, duration, sync) = match rung {
+                StopRung::Synchronised => {
+                    (configured, Some(minimum_duration_s), Synchronization::Time)
+                }
+                StopRung::SynchronisedHardest => {
+                    (hardest, Some(minimum_duration_s), Synchronization::Time)
+                }
+                StopRung::TimeOptimal => (configured, None, Synchronization::Time),
+                StopRung::TimeOptimalHardest => (hardest, None, Synchronization::Time),
+                StopRung::Independent => (hardest, None, Synchronization::None),
+            };
+            let repeats = matches!(
+                rung,
+                StopRung::SynchronisedHardest | StopRung::TimeOptimalHardest
+            ) && hardest == configured;
+            if repeats {
                 failures[i] = Some(RungFailure::SameAsEarlier);
                 continue;
             }
-            match self.attempt(limits, checker, &from, dynamics, duration) {
+            match self.attempt(limits, checker, &from, dynamics, duration, sync) {
                 Ok(duration_s) => {
                     return Ok(StopPlan {
                         rung,
@@ -426,8 +449,6 @@ impl StopPlanner {
         let mut a = [0.0; JOINTS];
         let mut a_max = [0.0; JOINTS];
         let mut j_max = [0.0; JOINTS];
-        let mut q_min = [0.0; JOINTS];
-        let mut q_max = [0.0; JOINTS];
         for j in 0..JOINTS {
             // The cubic through the last three commanded samples with jerk `past_jerk` over
             // them (see the module docs).
@@ -436,18 +457,6 @@ impl StopPlanner {
             a[j] = from.ddq[j] + past_jerk[j] * DT;
             a_max[j] = dynamics.acceleration(limits, j);
             j_max[j] = dynamics.jerk(limits, j);
-            q_min[j] = inside(
-                limits.q_min[j] + POSITION_MARGIN,
-                p[j],
-                f64::min,
-                limits.q_min[j],
-            );
-            q_max[j] = inside(
-                limits.q_max[j] - POSITION_MARGIN,
-                p[j],
-                f64::max,
-                limits.q_max[j],
-            );
         }
         let input = &mut self.input;
         input.current_position = DataArrayOrVec::Stack(p);
@@ -455,12 +464,16 @@ impl StopPlanner {
         input.current_acceleration = DataArrayOrVec::Stack(a);
         input.max_acceleration = DataArrayOrVec::Stack(a_max);
         input.max_jerk = DataArrayOrVec::Stack(j_max);
-        input.min_position = Some(DataArrayOrVec::Stack(q_min));
-        input.max_position = Some(DataArrayOrVec::Stack(q_max));
         input.minimum_duration = minimum_duration_s;
     }
 
     /// One rung: calculate, sample into the buffer, verify. Returns the continuous duration.
+    ///
+    /// Two junctions are tried (module docs): the cubic (pass 2, seeded with the initial jerk of
+    /// pass 1) and, if that does not verify, the parabola (pass 1 itself). The second guards
+    /// against rsruckig returning a degenerate profile from the shifted junction state (seen:
+    /// a 1e-19 s phase with 2.5e19 rad/s³ for a stretched velocity profile); the verification
+    /// would reject such a profile either way.
     fn attempt(
         &mut self,
         limits: &JointLimits,
@@ -468,16 +481,17 @@ impl StopPlanner {
         from: &CommandedState,
         dynamics: StopDynamics,
         minimum_duration_s: Option<f64>,
+        sync: Synchronization,
     ) -> Result<f64, RungFailure> {
+        self.input.synchronization = sync;
         self.samples.clear();
-        // Pass 1: from the parabola (no jerk over the last samples), to learn the jerk the brake
-        // starts with.
+        // Pass 1: from the parabola (no jerk over the last samples).
         self.set_input(limits, from, dynamics, minimum_duration_s, &[0.0; JOINTS]);
         self.otg
-            .calculate(&self.input, &mut self.trajectory)
+            .calculate(&self.input, &mut self.parabola)
             .map_err(|e| failure_of(&e))?;
         let mut jerk = DataArrayOrVec::Stack([0.0; JOINTS]);
-        self.trajectory.at_time(
+        self.parabola.at_time(
             0.0,
             &mut None,
             &mut None,
@@ -485,61 +499,97 @@ impl StopPlanner {
             &mut Some(&mut jerk),
             &mut None,
         );
-        // Pass 2: from the cubic whose jerk over the last samples is that initial jerk, so the
-        // first stop sample brakes with the profile's jerk rather than a sixth of it. The jerk is
-        // reduced where it would push the junction acceleration past the larger of the current
-        // one and the stop's limit.
+        // Pass 2: from the cubic whose jerk over the last samples is that initial jerk (within
+        // the stop's jerk limit), so the first stop sample brakes with the profile's jerk rather
+        // than a sixth of it. The jerk is reduced where it would push the junction acceleration
+        // past the larger of the current one and the stop's limit.
         let mut past_jerk = [0.0; JOINTS];
         for j in 0..JOINTS {
+            let j_max = dynamics.jerk(limits, j);
+            let wanted = if jerk[j].is_finite() {
+                jerk[j].clamp(-j_max, j_max)
+            } else {
+                0.0
+            };
             let bound = from.ddq[j].abs().max(dynamics.acceleration(limits, j));
-            let wanted = if jerk[j].is_finite() { jerk[j] } else { 0.0 };
             let a = (from.ddq[j] + wanted * DT).clamp(-bound, bound);
             past_jerk[j] = (a - from.ddq[j]) / DT;
         }
         self.set_input(limits, from, dynamics, minimum_duration_s, &past_jerk);
-        self.otg
-            .calculate(&self.input, &mut self.trajectory)
-            .map_err(|e| failure_of(&e))?;
-        let duration = self.trajectory.get_duration();
-        let n = ticks(duration);
-        if n > self.capacity {
-            return Err(RungFailure::TooLong {
-                needed: n,
-                capacity: self.capacity,
-            });
+        let cubic = match self.otg.calculate(&self.input, &mut self.trajectory) {
+            Ok(_) => sample_and_verify(
+                &self.trajectory,
+                &mut self.samples,
+                self.capacity,
+                checker,
+                from,
+            ),
+            Err(e) => Err(failure_of(&e)),
+        };
+        match cubic {
+            Ok(duration) => Ok(duration),
+            Err(first) => sample_and_verify(
+                &self.parabola,
+                &mut self.samples,
+                self.capacity,
+                checker,
+                from,
+            )
+            .map_err(|_| first),
         }
-        let mut position = DataArrayOrVec::Stack([0.0; JOINTS]);
-        let mut section = None;
-        for m in 1..=n {
-            self.trajectory.at_time(
-                m as f64 * DT,
-                &mut Some(&mut position),
-                &mut None,
-                &mut None,
-                &mut None,
-                &mut section,
-            );
-            let mut q = [0.0; JOINTS];
-            q.copy_from_slice(&position);
-            self.samples.push(q);
-        }
-        let mut trial = checker.clone();
-        let mut first: Option<Violation> = None;
-        let last = self.samples.last().copied().unwrap_or(from.q);
-        for k in 0..n + STOP_TAIL {
-            let q = if k < n { &self.samples[k] } else { &last };
-            trial.step(q, k, true, &mut |v| {
-                if first.is_none() {
-                    first = Some(v);
-                }
-            });
-            if let Some(v) = first.take() {
-                self.samples.clear();
-                return Err(RungFailure::Violates(v));
-            }
-        }
-        Ok(duration)
     }
+}
+
+/// Samples `trajectory` every tick into `samples` (up to `capacity`) and runs the samples and
+/// the hold after them through a copy of `checker`. Returns the continuous duration; leaves the
+/// buffer empty on failure.
+fn sample_and_verify(
+    trajectory: &Trajectory<JOINTS>,
+    samples: &mut Vec<Joints>,
+    capacity: usize,
+    checker: &FciChecker<'_>,
+    from: &CommandedState,
+) -> Result<f64, RungFailure> {
+    samples.clear();
+    let duration = trajectory.get_duration();
+    let n = ticks(duration);
+    if n > capacity {
+        return Err(RungFailure::TooLong {
+            needed: n,
+            capacity,
+        });
+    }
+    let mut position = DataArrayOrVec::Stack([0.0; JOINTS]);
+    let mut section = None;
+    for m in 1..=n {
+        trajectory.at_time(
+            m as f64 * DT,
+            &mut Some(&mut position),
+            &mut None,
+            &mut None,
+            &mut None,
+            &mut section,
+        );
+        let mut q = [0.0; JOINTS];
+        q.copy_from_slice(&position);
+        samples.push(q);
+    }
+    let mut trial = checker.clone();
+    let mut first: Option<Violation> = None;
+    let last = samples.last().copied().unwrap_or(from.q);
+    for k in 0..n + STOP_TAIL {
+        let q = if k < n { &samples[k] } else { &last };
+        trial.step(q, k, true, &mut |v| {
+            if first.is_none() {
+                first = Some(v);
+            }
+        });
+        if let Some(v) = first.take() {
+            samples.clear();
+            return Err(RungFailure::Violates(v));
+        }
+    }
+    Ok(duration)
 }
 
 fn check_finite(from: &CommandedState) -> Result<(), StopError> {
@@ -556,22 +606,9 @@ fn check_finite(from: &CommandedState) -> Result<(), StopError> {
     }
 }
 
-/// `candidate` if the current position `p` lies on the inner side of it (per `pick`), else the
-/// arm's own limit: never hand ruckig a limit the arm is already past.
-fn inside(candidate: f64, p: f64, pick: fn(f64, f64) -> f64, own: f64) -> f64 {
-    if pick(candidate, p) == candidate {
-        candidate
-    } else {
-        own
-    }
-}
-
 fn failure_of(e: &RuckigError) -> RungFailure {
     match e {
         RuckigError::ValidationError(_) => RungFailure::InvalidInput,
-        RuckigError::CalculatorError(m) if m.contains("position limits") => {
-            RungFailure::PositionLimits
-        }
         RuckigError::CalculatorError(_) => RungFailure::NoProfile,
     }
 }

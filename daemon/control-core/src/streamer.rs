@@ -31,6 +31,10 @@
 //!
 //! Nothing here allocates once the streamer is built (`tests/zero_alloc.rs`).
 
+// The errors carry each rung's reason by value: they are built on the 1 kHz path, where boxing
+// them would allocate.
+#![allow(clippy::result_large_err)]
+
 use bilbo_config::{JOINTS, JointLimits};
 use bilbo_trajectory::{FciChecker, Joints, Violation};
 use serde::Serialize;

@@ -16,11 +16,11 @@ use bilbo_control_core::stop::{
     StopDynamics, StopError, StopPlanner, StopRung, common_stop_duration, ticks,
     worst_case_stop_duration,
 };
-use bilbo_trajectory::{DT, FciChecker, Joints, Quantity};
+use bilbo_trajectory::{DT, FciChecker, Joints};
 use bilbo_trajectory::{RestTolerance, verify};
 use common::{
-    Target, approach, centre, check_continuation, coast, hardest_brake_violates, plan_through,
-    replay,
+    Target, approach, centre, check_continuation, checker_in_state, coast, hardest_brake_violates,
+    plan_through, replay,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
@@ -594,4 +594,62 @@ fn stops_from_the_edge_of_a_violation_are_verified_or_refused() {
     let missed = missed.into_inner();
     println!("refused although the hardest brake would have been safe: {missed}");
     assert_eq!(missed, 0);
+}
+
+#[test]
+fn a_degenerate_rsruckig_profile_from_the_cubic_junction_falls_back_to_the_parabola() {
+    // Found by the streamer property test: FR3 joint 4 reversing at −7.8 rad/s² with almost no
+    // velocity. From the cubic junction rsruckig 3.0.1 returns, for the stretched (synchronised)
+    // velocity profile, a first phase of 1e-19 s at 2.5e19 rad/s³ — an acceleration step whose
+    // first sample has a backward-difference jerk of 5364 rad/s³ (limit 5000).
+    let fr3 = RobotModel::Fr3.limits();
+    let q = [0.0, -0.0498, 1.9529, -1.3903, 0.0, 2.4183, 0.1214];
+    let v = [
+        0.0,
+        0.2327,
+        1.7610,
+        0.0024372689968465977,
+        0.0,
+        0.5875,
+        -0.6472,
+    ];
+    let a = [
+        0.0,
+        0.0,
+        -7.801168651955237,
+        -7.801168651733192,
+        0.0,
+        0.0,
+        0.0,
+    ];
+    let checker = checker_in_state(&fr3, &q, &v, &a);
+    let sync = sync_duration();
+    let mut planner = StopPlanner::new(&fr3, StopDynamics::DEFAULT, sync).unwrap();
+    let plan = planner.plan(&fr3, &checker, sync).unwrap();
+    assert_eq!(plan.rung, StopRung::Synchronised);
+    assert!(check_continuation(&checker, planner.samples(), 5).is_none());
+}
+
+#[test]
+fn the_first_stop_sample_already_brakes_with_the_profiles_jerk() {
+    // A brake whose first sample used only a sixth of the jerk (the parabola junction) would
+    // have a first backward-difference jerk of J/6; the cubic junction gives J.
+    let fer = RobotModel::Fer.limits();
+    let samples = at_velocity_limit(&fer, 0, 1.0);
+    let (checker, _) = replay(&fer, &samples);
+    let sync = sync_duration();
+    let mut planner = StopPlanner::new(&fer, StopDynamics::DEFAULT, sync).unwrap();
+    planner
+        .time_optimal_duration(&fer, &CommandedState::of(&checker))
+        .unwrap();
+    // Time-optimal (unsynchronised) so the brake starts at full jerk.
+    planner.plan(&fer, &checker, 0.0).unwrap();
+    let mut c = checker.clone();
+    let d = c.step(&planner.samples()[0], 0, true, &mut |_| {});
+    let j = 0.9 * fer.dddq_max[0];
+    assert!(
+        d.jerk[0] < -0.95 * j && d.jerk[0] >= -j * (1.0 + 1e-9),
+        "first-sample jerk {} vs -{j}",
+        d.jerk[0]
+    );
 }

@@ -230,3 +230,23 @@ pub fn hardest_brake_violates(checker: &FciChecker<'_>, limits: &JointLimits) ->
     }
     None
 }
+
+/// A checker whose last command is `q` with backward-difference velocity `v` and acceleration
+/// `a` exactly (reached through two steps from rest, whatever they violate on the way).
+pub fn checker_in_state<'a>(
+    limits: &'a JointLimits,
+    q: &Joints,
+    v: &Joints,
+    a: &Joints,
+) -> FciChecker<'a> {
+    let mut q1 = [0.0; JOINTS];
+    let mut q2 = [0.0; JOINTS];
+    for j in 0..JOINTS {
+        q1[j] = q[j] - v[j] * DT;
+        q2[j] = q1[j] - (v[j] - a[j] * DT) * DT;
+    }
+    let mut c = FciChecker::at_rest(limits, &q2);
+    c.step(&q1, 0, false, &mut |_| {});
+    c.step(q, 1, false, &mut |_| {});
+    c
+}
