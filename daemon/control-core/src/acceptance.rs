@@ -2,7 +2,7 @@
 //! non-negotiable 1).
 //!
 //! Both arms move together, so their trajectories must have the same number of 1 kHz samples.
-//! Each arm's trajectory is verified with [`bilbo_trajectory::verify`] against that arm's *own*
+//! Each arm's trajectory is verified with [`bilbo_trajectory::verify()`] against that arm's *own*
 //! robot limits (an FER and an FR3 have different tables, and the FR3 its position-dependent
 //! velocity curves), and must start exactly (1e-9 rad) at the position that arm is commanded to
 //! hold, from rest — otherwise the first sample would be a step the controller rejects as

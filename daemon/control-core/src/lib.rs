@@ -33,10 +33,14 @@ pub use commanded::CommandedState;
 pub use schedule::{Schedule, ScheduleError, Wake, wait_for_next_tick};
 pub use stats::{HistogramSummary, LoopStats, LoopStatsSnapshot, StatsError};
 pub use stop::{
-    RungFailure, StopDynamics, StopError, StopPlan, StopPlanner, StopRung, common_stop_duration,
-    worst_case_stop_duration,
+    RUNGS, RungFailure, StopDynamics, StopError, StopPlan, StopPlanner, StopRung,
+    common_stop_duration, ticks, worst_case_stop_duration,
 };
-pub use streamer::{ArmStreamer, Mode, Setpoint, StopCause, StreamerError, TickOutput};
+pub use streamer::{
+    ArmStreamer, Mode, Setpoint, StopCause, StopSettings, StreamerCounters, StreamerError,
+    TickOutput,
+};
 pub use supervisor::{
-    Freshness, StopReason, Supervisor, SupervisorBounds, SupervisorInputs, TerminationSignal,
+    Freshness, Staleness, StopReason, Supervisor, SupervisorBounds, SupervisorInputs,
+    TerminationSignal, check,
 };

@@ -2,13 +2,12 @@
 //!
 //! A stop is a velocity-interface brake to `v = 0, a = 0` from the arm's last commanded state,
 //! planned with rsruckig (`Ruckig<7>`, `ControlInterface::Velocity`, `Synchronization::Time`) at a
-//! configurable fraction of the arm's acceleration and jerk limits, with the arm's position limits
-//! set so the brake never runs through a joint limit. Both arms hold a bag together, so they must
-//! come to rest at the same tick without talking to each other: both plan with the same
-//! `minimum_duration`, either
+//! configurable fraction of the arm's acceleration and jerk limits. Both arms hold a bag together,
+//! so they must come to rest at the same tick without talking to each other: both plan with the
+//! same `minimum_duration`, either
 //!
-//! - [`worst_case_stop_duration`]: a bound on the stop time from *any* admissible state of either
-//!   arm, computed from the limits alone (each RT thread knows it without any exchange), or
+//! - [`worst_case_stop_duration`]: a bound on the stop time from *any* state a checked stream can
+//!   be in, computed from the limits alone (each RT thread knows it without any exchange), or
 //! - [`common_stop_duration`] of both arms' [`StopPlanner::time_optimal_duration`]s, when a
 //!   supervisor knows both arms' commanded states (shorter stops from slow motions).
 //!
@@ -16,25 +15,41 @@
 //! velocity over the last millisecond and `ddq_k` the mean acceleration over the last two. Starting
 //! a continuous profile from `(q_k, dq_k, ddq_k)` taken literally makes the first sample's
 //! backward-difference acceleration `ddq_k/2` and its jerk `-ddq_k/(2·dt)` (−3.7 krad/s³ at
-//! 7.35 rad/s², the FER joint 2 limit). The planner therefore starts ruckig from the state of the
-//! parabola through the last three commanded samples, `V = dq_k + ddq_k·dt/2`, `A = ddq_k`: the
-//! first stop sample then has backward-difference jerk `J0/6` (J0 = ruckig's initial jerk), and
-//! every later backward difference is a kernel average of the continuous profile's derivatives,
-//! so it stays within the profile's limits.
+//! 7.35 rad/s², near the FER joint 2 limit). The planner starts rsruckig instead from the state at
+//! `t_k` of a cubic through the last three commanded samples with a chosen jerk `J` over them:
+//! `V = dq_k + ddq_k·dt/2 + J·dt²/3`, `A = ddq_k + J·dt`. The first stop sample then has the
+//! backward-difference jerk `5J/6 + J0/6` (J0: the profile's initial jerk), and every later
+//! backward difference is a kernel average of the derivatives of that cubic-then-profile curve,
+//! so it stays within the profile's limits. Pass 1 plans from the parabola (`J = 0`) to learn
+//! `J0`; pass 2 plans from the cubic with `J = J0` (clamped to the jerk limit, and so that `|A|`
+//! stays within the larger of `|ddq_k|` and the stop's acceleration limit), so braking starts at
+//! full jerk on the first sample rather than at a sixth of it — which decides whether a stop near
+//! a joint limit or along the FR3 velocity curve fits (the parabola alone failed the property
+//! test from accepted-plan states). If the pass-2 stop does not verify, the pass-1 stop is tried:
+//! rsruckig 3.0.1 returned a degenerate profile (a 1e-19 s phase at 2.5e19 rad/s³) from one
+//! shifted junction state.
 //!
 //! **Verified before it is used.** The stop is precomputed into a fixed buffer owned by the planner
 //! (allocated once, at construction) by sampling `Trajectory::at_time` every millisecond, and the
 //! whole stop plus the hold after it is run through a copy of the arm's [`FciChecker`] before the
-//! first sample is emitted. If it would violate anything (the FR3's position-dependent velocity
-//! curve, which ruckig does not know, is the realistic case), the planner falls back along a fixed
-//! ladder ([`StopRung`]): the same synchronised duration at the hardest dynamics, then the
-//! time-optimal (unsynchronised) stop at the configured and at the hardest dynamics. Only a
-//! verified stop is returned; if no rung verifies, the caller gets [`StopError::NoSafeStop`] with
-//! the reason of each rung — never a silent violation.
+//! first sample is emitted. The checker enforces the position limits and the FR3's
+//! position-dependent velocity curves, which rsruckig does not know. If the stop would violate
+//! anything, the planner falls back along a fixed ladder ([`StopRung`]): the same synchronised
+//! duration at the hardest dynamics, the time-optimal (unsynchronised) stop at the configured and
+//! at the hardest dynamics, and finally every joint braking on its own. Only a verified stop is
+//! returned; if no rung verifies, the caller gets [`StopError::NoSafeStop`] with the reason of
+//! each rung — never a silent violation. The tests check that every refusal is justified: the
+//! hardest possible discrete brake from those states violates too.
 //!
-//! Allocation: planning and sampling allocate nothing once the planner is built (proved by
-//! `tests/zero_alloc.rs`). A rung that rsruckig *fails* to calculate allocates its error message
-//! (rsruckig formats it before handing it to the error handler); that happens only on a fallback.
+//! **Position limits are not handed to rsruckig.** Doing so (its velocity interface then checks
+//! the profile after the fact and tries to reshape it) was measured on the property tests: in 105
+//! stops that crossed a position limit without them, rsruckig with them never found a profile,
+//! and each of its failures allocated about 90 times (it formats the whole input into its error
+//! message). The verifier's position check and the ladder do the job without allocating.
+//!
+//! Allocation: planning, sampling, verifying and every fallback rung allocate nothing once the
+//! planner is built (proved by `tests/zero_alloc.rs`). rsruckig's `calculate` could still fail
+//! for another reason and format its message; no test produced such a failure.
 
 // The errors carry each rung's reason by value: they are built on the 1 kHz path, where boxing
 // them would allocate.
