@@ -17,13 +17,13 @@ pub fn data_dir_candidate() -> PathBuf {
 
 /// The workspace root, found from this crate's manifest (tests/testdata → two levels up).
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("..")
 }
 
 fn in_ci() -> bool {
-    std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false)
+    std::env::var("CI")
+        .map(|v| v == "true" || v == "1")
+        .unwrap_or(false)
 }
 
 /// The data folder, or `None` (with a "skipped" message) when it is absent outside CI.
