@@ -446,11 +446,14 @@ impl Problem {
         if !rows.is_empty() {
             cones.push(NonnegativeConeT(rows.len()));
         }
+        // Iterative refinement off: with P = I and rows scaled to O(1) it changed no solution
+        // beyond 1e-10 (golden test) and cost ~40 % of the solve time.
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(cfg.max_iter)
             .direct_solve_method("qdldl".to_string())
             .equilibrate_enable(true)
+            .iterative_refinement_enable(false)
             .build()
             .map_err(|e| DmpError::Solver {
                 joint: 0,
