@@ -3,68 +3,23 @@
 //! preventing a violation and stopping; the fallback ladder; `StopPlanner::plan` and `time_optimal_duration`; the schedule with a `SimClock`;
 //! `LoopStats` recording and snapshots; the supervisor's check. Counted by a global allocator
 //! wrapper on this test's thread.
-// A global allocator is `unsafe impl GlobalAlloc`; it only forwards to the system allocator.
-#![allow(unsafe_code, clippy::unwrap_used)]
+#![allow(clippy::unwrap_used)]
 // The stop errors are large by design (no boxing on the 1 kHz path).
 #![allow(clippy::result_large_err)]
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use bilbo_config::{JOINTS, RobotModel};
 use bilbo_control_core::stop::{StopDynamics, StopPlanner, StopRung};
 use bilbo_control_core::streamer::{ArmStreamer, Mode, StopSettings};
 use bilbo_control_core::supervisor::{Freshness, SupervisorBounds, SupervisorInputs, check};
 use bilbo_control_core::{LoopStats, Schedule, SimClock, wait_for_next_tick};
+use bilbo_testdata::{CountingAllocator, allocations_with};
 use bilbo_trajectory::Joints;
 use common::{HOME, Target, approach, centre, coast, plan_through, replay};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by `f` on this thread.
-fn allocations_in<R>(f: impl FnOnce() -> R) -> (u64, R) {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    (ALLOCATIONS.load(Ordering::Relaxed) - before, r)
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn plan(model: RobotModel) -> Vec<Joints> {
     let lim = model.limits();
@@ -89,7 +44,7 @@ fn the_streamer_allocates_nothing_while_holding_streaming_and_stopping() {
     let mut arm = ArmStreamer::new(&fer, HOME, settings).unwrap();
     arm.begin(&p, 10).unwrap();
     // Holding, then streaming half the plan (with one late wake-up).
-    let (n, ()) = allocations_in(|| {
+    let (n, ()) = allocations_with(|| {
         for tick in 0..(p.len() / 2) as u64 {
             let t = if tick > 100 { tick + 2 } else { tick };
             let out = arm.tick(t, Some(&p), false);
@@ -100,11 +55,11 @@ fn the_streamer_allocates_nothing_while_holding_streaming_and_stopping() {
     assert!(matches!(arm.mode(), Mode::Streaming { .. }));
     // The tick that plans, verifies and starts the stop.
     let t0 = p.len() as u64 / 2 + 3;
-    let (n, out) = allocations_in(|| arm.tick(t0, Some(&p), true));
+    let (n, out) = allocations_with(|| arm.tick(t0, Some(&p), true));
     assert_eq!(n, 0, "starting the stop allocated");
     assert_eq!(out.stop.as_ref().unwrap().rung, StopRung::Synchronised);
     // Stopping to rest, then holding.
-    let (n, ()) = allocations_in(|| {
+    let (n, ()) = allocations_with(|| {
         for tick in t0 + 1..t0 + 700 {
             arm.tick(tick, Some(&p), true);
         }
@@ -113,7 +68,7 @@ fn the_streamer_allocates_nothing_while_holding_streaming_and_stopping() {
     assert_eq!(arm.mode(), Mode::Holding);
     assert_eq!(arm.counters().stops, 1);
     // The from-states duration query.
-    let (n, d) = allocations_in(|| arm.time_optimal_stop_duration());
+    let (n, d) = allocations_with(|| arm.time_optimal_stop_duration());
     assert_eq!(n, 0);
     assert_eq!(d.unwrap(), 0.0);
 }
@@ -129,7 +84,7 @@ fn a_prevented_violation_and_the_fallback_ladder_allocate_nothing() {
     p[k][1] += 0.02;
     let mut arm = ArmStreamer::new(&fr3, HOME, settings).unwrap();
     arm.begin(&p, 0).unwrap();
-    let (n, prevented) = allocations_in(|| {
+    let (n, prevented) = allocations_with(|| {
         let mut prevented = 0;
         for tick in 0..(k + 800) as u64 {
             if arm.tick(tick, Some(&p), false).prevented.is_some() {
@@ -158,7 +113,7 @@ fn a_prevented_violation_and_the_fallback_ladder_allocate_nothing() {
     let samples = approach(&fer, &from, &t, 0.98).unwrap();
     let (checker, _) = replay(&fer, &samples);
     let mut planner = StopPlanner::new(&fer, StopDynamics::DEFAULT, settings.duration_s).unwrap();
-    let (n, plan) = allocations_in(|| planner.plan(&fer, &checker, settings.duration_s));
+    let (n, plan) = allocations_with(|| planner.plan(&fer, &checker, settings.duration_s));
     let plan = plan.unwrap();
     let failed = plan.failures.iter().filter(|f| f.is_some()).count();
     assert!(failed > 0, "{plan:?}");
@@ -185,10 +140,10 @@ fn stop_planning_allocates_nothing_from_the_first_call() {
     assert!(v.is_none());
     let sync = 0.6;
     let mut planner = StopPlanner::new(&fr3, StopDynamics::DEFAULT, sync).unwrap();
-    let (n, r) = allocations_in(|| planner.plan(&fr3, &checker, sync));
+    let (n, r) = allocations_with(|| planner.plan(&fr3, &checker, sync));
     assert_eq!(n, 0, "first plan allocated");
     assert_eq!(r.unwrap().rung, StopRung::Synchronised);
-    let (n, _) = allocations_in(|| {
+    let (n, _) = allocations_with(|| {
         for _ in 0..10 {
             planner.plan(&fr3, &checker, sync).unwrap();
             planner.plan(&fr3, &checker, 0.0).unwrap();
@@ -203,7 +158,7 @@ fn schedule_stats_and_supervisor_allocate_nothing() {
     let mut schedule = Schedule::new(0, 1_000_000).unwrap();
     let mut stats = LoopStats::new(1_000_000, 1_000_000).unwrap();
     let bounds = SupervisorBounds::default();
-    let (n, missed) = allocations_in(|| {
+    let (n, missed) = allocations_with(|| {
         let mut stops = 0;
         for k in 0..20_000u64 {
             if k % 997 == 0 {
@@ -234,6 +189,6 @@ fn schedule_stats_and_supervisor_allocate_nothing() {
     assert_eq!(n, 0, "the loop's bookkeeping allocated");
     assert!(missed > 0);
     assert!(schedule.skipped_periods() > 0);
-    let (n, ()) = allocations_in(|| stats.reset());
+    let (n, ()) = allocations_with(|| stats.reset());
     assert_eq!(n, 0);
 }

@@ -5,6 +5,10 @@
 //! skipped with a message on stderr, except under `CI=true`, where CI always has the data and its
 //! absence must fail loudly rather than turn every golden test into a silent pass.
 
+mod alloc_count;
+
+pub use alloc_count::{CountingAllocator, allocations_in, allocations_with};
+
 use std::path::{Path, PathBuf};
 
 /// The candidate folder, whether or not it exists.
