@@ -96,9 +96,13 @@ pub fn joint_demos_from_path(
         let sol = solve_path(poses, &q0, &tool, &limits, &ik).map_err(err)?;
         Ok((sol.joints, sol.largest_step, sol.dls_samples.len()))
     };
-    let (left, left_step, left_dls) = solve("left", &path.left, &left_env, &config.ik.seed_left)?;
-    let (right, right_step, right_dls) =
-        solve("right", &path.right, &right_env, &config.ik.seed_right)?;
+    // The arms are independent: solve them on two cores.
+    let (left, right) = rayon::join(
+        || solve("left", &path.left, &left_env, &config.ik.seed_left),
+        || solve("right", &path.right, &right_env, &config.ik.seed_right),
+    );
+    let (left, left_step, left_dls) = left?;
+    let (right, right_step, right_dls) = right?;
     let demo = |rows: Vec<Joints>| {
         JointDemo::new(path.rate_hz, rows)
             .map_err(|reason| PlanError::Dmp(bilbo_dmp::DmpError::Demo(reason)))
