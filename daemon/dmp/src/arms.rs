@@ -5,7 +5,7 @@
 use std::ops::Range;
 
 use bilbo_config::{JOINTS, JointLimits};
-use bilbo_trajectory::{JointTrajectory, Quantity, Violation};
+use bilbo_trajectory::{JointTrajectory, Quantity, RestTolerance, Verification, Violation, verify};
 
 use crate::classical::Rollout;
 
@@ -38,6 +38,21 @@ impl<'a> ArmSlot<'a> {
             accelerations: rollout.samples.iter().map(|s| pick(&s.ydd)).collect(),
         }
     }
+}
+
+/// Every arm's trajectory out of `rollout`, verified against that arm's envelope.
+pub fn verify_arms<const N: usize>(
+    arms: &[ArmSlot<'_>],
+    rollout: &Rollout<N>,
+    rest: RestTolerance,
+) -> Vec<(JointTrajectory, Verification)> {
+    arms.iter()
+        .map(|arm| {
+            let t = arm.trajectory(rollout);
+            let v = verify(&t.positions, arm.envelope, rest, None);
+            (t, v)
+        })
+        .collect()
 }
 
 /// Placeholder violation for a search that never ran (its bounds were empty); config validation

@@ -5,9 +5,9 @@
 //! raised until it passes. Position limits cannot be fixed by slowing down.
 
 use bilbo_config::{JOINTS, JointLimits, TauConfig};
-use bilbo_trajectory::{JointTrajectory, Joints, Quantity, RestTolerance, Verification, verify};
+use bilbo_trajectory::{JointTrajectory, Joints, Quantity, RestTolerance, Verification};
 
-use crate::arms::ArmSlot;
+use crate::arms::{ArmSlot, verify_arms};
 
 use crate::classical::{ClassicalDmp, StopRule, rollout_constant_tau};
 use crate::error::DmpError;
@@ -40,15 +40,7 @@ pub fn plan_tau_arms<const N: usize>(
     settle: StopRule,
     max_duration: f64,
 ) -> Result<TauPlanArms, DmpError> {
-    let check = |rollout: &crate::classical::Rollout<N>| -> Vec<(JointTrajectory, Verification)> {
-        arms.iter()
-            .map(|arm| {
-                let t = arm.trajectory(rollout);
-                let v = verify(&t.positions, arm.envelope, rest, None);
-                (t, v)
-            })
-            .collect()
-    };
+    let check = |rollout: &crate::classical::Rollout<N>| verify_arms(arms, rollout, rest);
     let nominal = rollout_constant_tau(dmp, dmp.tau0, settle, max_duration)?;
     let first = check(&nominal);
     if let Some(v) = first

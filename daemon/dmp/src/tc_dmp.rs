@@ -7,9 +7,9 @@
 //! the bounds are compatible, which is why the result is verified and γ_a searched.
 
 use bilbo_config::{JOINTS, JointLimits, TcConfig};
-use bilbo_trajectory::{DT, JointTrajectory, Quantity, RestTolerance, Verification, verify};
+use bilbo_trajectory::{DT, JointTrajectory, Quantity, RestTolerance, Verification};
 
-use crate::arms::ArmSlot;
+use crate::arms::{ArmSlot, verify_arms};
 use crate::classical::rollout::stopped;
 use crate::classical::{ClassicalDmp, Rollout, RolloutSample, StopRule};
 use crate::error::DmpError;
@@ -219,14 +219,7 @@ pub fn plan_tc_arms<const N: usize>(
             eps: cfg.eps,
         };
         let rollout = rollout_tc(dmp, &limits, params, settle, max_duration)?;
-        let results: Vec<(JointTrajectory, Verification)> = arms
-            .iter()
-            .map(|arm| {
-                let t = arm.trajectory(&rollout);
-                let v = verify(&t.positions, arm.envelope, rest, None);
-                (t, v)
-            })
-            .collect();
+        let results = verify_arms(arms, &rollout, rest);
         match results.iter().find_map(|(_, v)| v.first_violation.clone()) {
             None => {
                 let max_tau = rollout.samples.iter().map(|s| s.tau).fold(0.0, f64::max);
