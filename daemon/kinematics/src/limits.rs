@@ -12,6 +12,9 @@
 use crate::KinematicsError;
 use crate::dh::DOF;
 
+/// Rounding tolerance (rad) of [`JointLimits::wrap_into`]: how far beyond a limit an angle
+/// computed in closed form may land and still count as on it.
+pub const WRAP_TOLERANCE: f64 = 1e-12;
 /// Joint position limits (rad), inclusive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
@@ -164,12 +167,14 @@ impl JointLimits {
             return None;
         }
         let (&lo, &hi) = (self.q_min.get(j)?, self.q_max.get(j)?);
-        // Smallest k with value + k·2π >= lo.
-        let k_lo = ((lo - value) / TAU).ceil();
+        // A closed-form angle of a configuration that sits exactly on a limit comes back a few
+        // ulps beyond it; within WRAP_TOLERANCE it is that limit.
+        let k_lo = ((lo - WRAP_TOLERANCE - value) / TAU).ceil();
         let first = value + k_lo * TAU;
-        if !(first >= lo && first <= hi) {
+        if !(first >= lo - WRAP_TOLERANCE && first <= hi + WRAP_TOLERANCE) {
             return None;
         }
+        let first = first.clamp(lo, hi);
         if hi - lo < TAU || !near.is_finite() {
             return Some(first);
         }
