@@ -2,7 +2,7 @@
 //! BILBO paper compares, as pure functions of a demonstration, a configuration and the limits.
 //!
 //! - [`classical`]: the Ijspeert/Dahlin DMP (exponential phase, LWR fit, Euler rollout).
-//! - [`tau_dmp`]: uniform slow-down until the limits hold.
+//! - [`tau_dmp`]: uniform slow-down until the limits hold (one or several arms sharing τ).
 //! - [`tc_dmp`]: Dahlin & Karayiannidis' temporal coupling and the offline γ_a search.
 //! - [`gmp`] and [`opt_dmp`]: the reversible/GMP basis and the Opt-DMP QP, solved with Clarabel.
 
@@ -19,5 +19,5 @@ pub use classical::{ClassicalDmp, Rollout, StopRule};
 pub use error::DmpError;
 pub use gmp::GmpBasis;
 pub use opt_dmp::{JointSolve, OptDmp, OptPlan};
-pub use tau_dmp::{TauPlan, TauPlanArms, plan_tau, plan_tau_arms};
-pub use tc_dmp::{TcLimits, TcParams, TcPlan, TcPlanArms, plan_tc, plan_tc_arms, rollout_tc};
+pub use tau_dmp::{TauPlanArms, plan_tau_arms};
+pub use tc_dmp::{TcLimits, TcParams, TcPlanArms, plan_tc_arms, rollout_tc};

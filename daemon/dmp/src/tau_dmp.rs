@@ -4,30 +4,13 @@
 //! the FR3's position-dependent curves make it approximate, so each candidate is verified and k
 //! raised until it passes. Position limits cannot be fixed by slowing down.
 
-use bilbo_config::{JOINTS, JointLimits, TauConfig};
+use bilbo_config::TauConfig;
 use bilbo_trajectory::{JointTrajectory, Joints, Quantity, RestTolerance, Verification};
 
 use crate::arms::{ArmSlot, verify_arms};
 
 use crate::classical::{ClassicalDmp, StopRule, rollout_constant_tau};
 use crate::error::DmpError;
-
-/// A verified tau-DMP trajectory.
-#[derive(Debug, Clone)]
-pub struct TauPlan {
-    /// The executable trajectory.
-    pub trajectory: JointTrajectory,
-    /// The DMP phase at each sample (to compare paths at equal phase).
-    pub phases: Vec<f64>,
-    /// The slow-down factor k = τ/τ0 that passed.
-    pub factor: f64,
-    /// The closed-form starting factor.
-    pub initial_factor: f64,
-    /// Verified candidates.
-    pub attempts: usize,
-    /// Verification against the envelope.
-    pub verification: Verification,
-}
 
 /// tau-DMP for a DMP of any number of DoFs driving one or more arms (`arms`: each arm's envelope
 /// and the DoFs that are its joints): one shared τ, so both arms of a bimanual primitive stay
@@ -113,31 +96,4 @@ pub struct TauPlanArms {
     pub initial_factor: f64,
     /// Verified candidates.
     pub attempts: usize,
-}
-
-/// Plans tau-DMP for one arm against `envelope`.
-pub fn plan_tau(
-    dmp: &ClassicalDmp<JOINTS>,
-    envelope: &JointLimits,
-    rest: RestTolerance,
-    cfg: &TauConfig,
-    settle: StopRule,
-    max_duration: f64,
-) -> Result<TauPlan, DmpError> {
-    let mut p = plan_tau_arms(
-        dmp,
-        &[ArmSlot::single(envelope)],
-        rest,
-        cfg,
-        settle,
-        max_duration,
-    )?;
-    Ok(TauPlan {
-        trajectory: p.trajectories.remove(0),
-        verification: p.verifications.remove(0),
-        phases: p.phases,
-        factor: p.factor,
-        initial_factor: p.initial_factor,
-        attempts: p.attempts,
-    })
 }

@@ -6,7 +6,7 @@
 //! The law only re-times the DMP's path; it bounds velocity exactly and acceleration only when
 //! the bounds are compatible, which is why the result is verified and γ_a searched.
 
-use bilbo_config::{JOINTS, JointLimits, TcConfig};
+use bilbo_config::{JOINTS, TcConfig};
 use bilbo_trajectory::{DT, JointTrajectory, Quantity, RestTolerance, Verification};
 
 use crate::arms::{ArmSlot, verify_arms};
@@ -158,23 +158,6 @@ fn row<const N: usize>(z: &[f64; N], h: &[f64; N], amax: &[f64; N], i: usize) ->
     }
 }
 
-/// A verified TC-DMP trajectory.
-#[derive(Debug, Clone)]
-pub struct TcPlan {
-    /// The executable trajectory.
-    pub trajectory: JointTrajectory,
-    /// The DMP phase at each sample (to compare paths at equal phase).
-    pub phases: Vec<f64>,
-    /// The γ_a that made it pass.
-    pub gamma_a: f64,
-    /// How many γ_a values were tried.
-    pub attempts: usize,
-    /// Largest τ reached (s).
-    pub max_tau: f64,
-    /// The verification against the envelope.
-    pub verification: Verification,
-}
-
 /// The offline search for a DMP driving one or more arms (`arms`: envelopes and DoF ranges):
 /// rolls out with γ_a = `cfg.gamma_a`, `+ gamma_a_step`, ... up to `gamma_a_max` until every
 /// arm's trajectory passes its envelope. One shared τ keeps the arms synchronised.
@@ -270,31 +253,4 @@ pub struct TcPlanArms {
     pub attempts: usize,
     /// Largest τ reached (s).
     pub max_tau: f64,
-}
-
-/// The offline search for one arm against `envelope`.
-pub fn plan_tc(
-    dmp: &ClassicalDmp<JOINTS>,
-    envelope: &JointLimits,
-    rest: RestTolerance,
-    cfg: &TcConfig,
-    settle: StopRule,
-    max_duration: f64,
-) -> Result<TcPlan, DmpError> {
-    let mut p = plan_tc_arms(
-        dmp,
-        &[ArmSlot::single(envelope)],
-        rest,
-        cfg,
-        settle,
-        max_duration,
-    )?;
-    Ok(TcPlan {
-        trajectory: p.trajectories.remove(0),
-        verification: p.verifications.remove(0),
-        phases: p.phases,
-        gamma_a: p.gamma_a,
-        attempts: p.attempts,
-        max_tau: p.max_tau,
-    })
 }
