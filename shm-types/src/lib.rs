@@ -38,6 +38,8 @@
 //! | `markers` | pub/sub | [`MarkerFrame`] | 12 320 | mocap → perception |
 //! | `events` | pub/sub | [`EpisodeEvent`] | 448 | control → bilboctl |
 //! | `heartbeat/<process>` | pub/sub | [`Heartbeat`] | 32 | each process → control |
+//! | `settled` | request-response | [`SettledRequest`] → [`SettledReply`] | 24 → 176 | control, bilboctl → perception |
+//! | `status` | blackboard | [`ControlStatus`] | 680 | control → bilboctl |
 //!
 //! Per-tick data (setpoints, arm states) goes through blackboards because a blackboard update
 //! makes no heap allocation and no syscall, while every pub/sub loan allocates once in iceoryx2
@@ -95,6 +97,8 @@ pub mod qos;
 pub mod robot;
 pub mod services;
 pub mod setpoint;
+pub mod settled;
+pub mod status;
 pub mod text;
 pub mod trajectory;
 pub(crate) mod validate;
@@ -114,6 +118,8 @@ pub use plan::{PlanReply, PlanRequest, PlanStatus};
 pub use robot::{Arm, ArmBackend, RobotModelCode};
 pub use services::ServiceNames;
 pub use setpoint::JointSetpoint;
+pub use settled::{MAX_SETTLED_FRAMES, SettledReply, SettledRequest, SettledStatus};
+pub use status::{ArmLoopStatus, ControlStatus, LatencySummary, LoopMode};
 pub use text::{FixedText, Name, Text};
 pub use trajectory::{
     BimanualSample, MAX_TRAJECTORY_SAMPLES, TrajectoryFlags, TrajectoryHeader, validate_trajectory,

@@ -25,6 +25,8 @@ use crate::qos::{self, BlackboardQos, EventQos, PubSubQos, RequestResponseQos};
 use crate::robot::Arm;
 use crate::services::ServiceNames;
 use crate::setpoint::{BLACKBOARD_KEY, JointSetpoint};
+use crate::settled::{SettledReply, SettledRequest};
+use crate::status::ControlStatus;
 use crate::trajectory::{BimanualSample, TrajectoryHeader};
 
 /// A service or port could not be opened or created.
@@ -56,7 +58,9 @@ pub type TrajectoryService<S> =
 pub type PlanService<S> = request_response::PortFactory<S, PlanRequest, (), PlanReply, ()>;
 /// The episode service.
 pub type EpisodeService<S> = request_response::PortFactory<S, EpisodeCommand, (), EpisodeReply, ()>;
-/// A fixed-size pub/sub service.
+/// `<prefix>/v1/settled`.
+pub type SettledService<S> = request_response::PortFactory<S, SettledRequest, (), SettledReply, ()>;
+/// A publish-subscribe service of `T`.
 pub type PubSubService<S, T> = publish_subscribe::PortFactory<S, T, ()>;
 
 /// A fixed-size pub/sub service with `qos`.
@@ -236,6 +240,30 @@ pub fn episode<S: Service>(
     names: &ServiceNames,
 ) -> Result<EpisodeService<S>, OpenError> {
     request_response(node, names.episode(), &qos::EPISODE)
+}
+
+/// `<prefix>/v1/settled`: [`SettledRequest`] → [`SettledReply`].
+pub fn settled<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+) -> Result<SettledService<S>, OpenError> {
+    request_response(node, names.settled(), &qos::SETTLED)
+}
+
+/// The control's side of `<prefix>/v1/status`: creates it holding [`ControlStatus::unset`].
+pub fn create_status_blackboard<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+) -> Result<Blackboard<S>, OpenError> {
+    create_blackboard(node, names.status(), &qos::STATUS, ControlStatus::unset())
+}
+
+/// A reader's side of `<prefix>/v1/status` (fails while no control runs).
+pub fn open_status_blackboard<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+) -> Result<Blackboard<S>, OpenError> {
+    open_blackboard(node, names.status(), &qos::STATUS)
 }
 
 /// `<prefix>/v1/bag_metrics`.

@@ -36,6 +36,8 @@
 //! | markers | pub/sub | 1 mocap | 3 | 0 | 8 | 2 | 2 | safe |
 //! | events | pub/sub | 1 control | 4 | 32 | 64 | 2 | 2 | safe |
 //! | `heartbeat/<process>` | pub/sub | 1 | 4 | 1 | 2 | 1 | 1 | safe |
+//! | settled | req/resp | 1 perception | 4 clients | – | 2 responses | 1 | 1 | responses safe |
+//! | status | blackboard | 1 control | 4 | – | – | – | – | latest value |
 //!
 //! - trajectory: history 1 so a restarted control gets the last plan; borrowed 2 so the
 //!   control can hold the running plan while it receives the next; buffer 1 because only the
@@ -186,6 +188,27 @@ pub const EPISODE: RequestResponseQos = RequestResponseQos {
     enable_safe_overflow_for_requests: false,
     enable_safe_overflow_for_responses: true,
     enable_fire_and_forget_requests: false,
+};
+
+/// `<prefix>/v1/settled`: a request is answered at once (ready or not), so one active request
+/// per client is enough; the control and one observer may ask.
+pub const SETTLED: RequestResponseQos = RequestResponseQos {
+    max_servers: 1,
+    max_clients: 4,
+    max_nodes: 8,
+    max_active_requests_per_client: 1,
+    max_response_buffer_size: 2,
+    max_loaned_requests: 1,
+    max_borrowed_responses_per_pending_response: 1,
+    enable_safe_overflow_for_requests: false,
+    enable_safe_overflow_for_responses: true,
+    enable_fire_and_forget_requests: false,
+};
+
+/// `<prefix>/v1/status`: the control writes, bilboctl and observers read.
+pub const STATUS: BlackboardQos = BlackboardQos {
+    max_readers: 4,
+    max_nodes: 8,
 };
 
 /// `<prefix>/v1/bag_metrics`.

@@ -111,6 +111,8 @@ pub struct ServiceNames {
     bag_metrics: ServiceName,
     markers: ServiceName,
     events: ServiceName,
+    settled: ServiceName,
+    status: ServiceName,
     heartbeat: Vec<ServiceName>,
 }
 
@@ -145,6 +147,8 @@ impl ServiceNames {
             bag_metrics: name("bag_metrics")?,
             markers: name("markers")?,
             events: name("events")?,
+            settled: name("settled")?,
+            status: name("status")?,
             heartbeat: ProcessKind::ALL
                 .iter()
                 .map(|p| name(&format!("heartbeat/{}", p.name())))
@@ -197,6 +201,16 @@ impl ServiceNames {
         &self.events
     }
 
+    /// Settled-metrics requests (request-response, `SettledRequest` → `SettledReply`).
+    pub fn settled(&self) -> &ServiceName {
+        &self.settled
+    }
+
+    /// The control's status report (blackboard, `ControlStatus`).
+    pub fn status(&self) -> &ServiceName {
+        &self.status
+    }
+
     /// One process's heartbeat (pub/sub, `Heartbeat`).
     pub fn heartbeat(&self, process: ProcessKind) -> &ServiceName {
         // ProcessKind codes are 1..=ALL.len() in order (checked by a test).
@@ -216,6 +230,8 @@ impl ServiceNames {
             ("publish_subscribe", &self.bag_metrics),
             ("publish_subscribe", &self.markers),
             ("publish_subscribe", &self.events),
+            ("request_response", &self.settled),
+            ("blackboard", &self.status),
         ];
         v.extend(self.heartbeat.iter().map(|n| ("publish_subscribe", n)));
         v

@@ -29,6 +29,8 @@ fn names_are_built_from_the_prefix() {
     assert_eq!(n.bag_metrics().as_str(), "bilbo/v1/bag_metrics");
     assert_eq!(n.markers().as_str(), "bilbo/v1/markers");
     assert_eq!(n.events().as_str(), "bilbo/v1/events");
+    assert_eq!(n.settled().as_str(), "bilbo/v1/settled");
+    assert_eq!(n.status().as_str(), "bilbo/v1/status");
     assert_eq!(
         n.heartbeat(ProcessKind::Control).as_str(),
         "bilbo/v1/heartbeat/control"
@@ -44,7 +46,7 @@ fn names_are_built_from_the_prefix() {
 
     // Every process has its own heartbeat name, and no two services share a name and pattern.
     let all = n.all();
-    assert_eq!(all.len(), 10 + ProcessKind::ALL.len());
+    assert_eq!(all.len(), 12 + ProcessKind::ALL.len());
     let mut seen: Vec<_> = all
         .iter()
         .map(|(p, s)| (*p, s.as_str().to_owned()))
