@@ -1,1 +1,26 @@
-//! (being written)
+//! The decision logic of one BILBO episode, driven by the control daemon's supervisor.
+//!
+//! The paper's three schemes ([`Mode`]): dynamic-only repeats the fling until the bag is open;
+//! refine-only makes quasi-static refinement steps alone; BILBO flings until open, then refines
+//! the gripper distance until the opening is round. The supervisor calls [`Episode::decide`]
+//! with the settled [`Observation`] before the first action and after every action, executes the
+//! [`Action`] it gets back, and stops at [`Step::Done`]. Every decision is kept as a
+//! [`DecisionRecord`] with the metrics and [`Verdicts`] that caused it.
+//!
+//! The rules, their order and the handling of undefined metrics are documented in [`episode`]
+//! and [`observation`]. Pure: no IPC, no threads, no clock — the settle time and frame count in
+//! [`EpisodeSettings`] are for the supervisor, which owns time.
+
+pub mod decision;
+pub mod episode;
+pub mod error;
+pub mod mode;
+pub mod observation;
+pub mod settings;
+
+pub use decision::{Action, DecisionRecord, Outcome, RangeEnd, Reason, Step};
+pub use episode::Episode;
+pub use error::{EpisodeError, ObservationError};
+pub use mode::{Mode, Stage};
+pub use observation::{ElongationCheck, Observation, TargetCheck, Verdicts};
+pub use settings::EpisodeSettings;
