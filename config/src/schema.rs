@@ -23,6 +23,40 @@ pub struct BilboConfig {
     pub ik: IkConfig,
     /// User-defined bags beside the built-in A–E (`[[bags]]` tables).
     pub bags: Vec<bilbo_metrics::BagProfile>,
+    /// The control daemon: real-time threads and supervision bounds.
+    pub control: ControlConfig,
+}
+
+/// bilbo-control's real-time threads and supervision.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// SCHED_FIFO priority of the two arm threads (1–99; 0 keeps SCHED_OTHER).
+    pub rt_priority: i32,
+    /// CPU each arm thread is pinned to, left then right (-1: not pinned).
+    pub cpu: [i32; 2],
+    /// Lock the daemon's memory (`mlockall`) at start.
+    pub lock_memory: bool,
+    /// Hold `/dev/cpu_dma_latency` at 0 while running (as cyclictest does).
+    pub cpu_dma_latency: bool,
+    /// A wake-up later than this counts as a missed deadline (µs).
+    pub deadline_budget_us: u64,
+    /// Largest age of an arm's state before both arms are stopped (ms).
+    pub max_arm_state_age_ms: u64,
+    /// Largest age of the planner's heartbeat while an episode needs it (ms).
+    pub max_planner_age_ms: u64,
+    /// Largest age of perception's heartbeat while an episode needs it (ms).
+    pub max_perception_age_ms: u64,
+    /// Largest difference of the two arms' plan indices (samples).
+    pub max_index_divergence: u64,
+    /// How far ahead of "now" an accepted plan starts, so both arm threads have it (ms).
+    pub start_delay_ms: u64,
+    /// Fraction of the acceleration limit the synchronised stop may use (0, 1].
+    pub stop_acceleration_fraction: f64,
+    /// Fraction of the jerk limit the synchronised stop may use (0, 1].
+    pub stop_jerk_fraction: f64,
+    /// How long the arm threads wait for their bilbo-arm's first state at start (ms).
+    pub arm_wait_ms: u64,
 }
 
 /// Inverse kinematics of a demonstration's hand path.
@@ -65,6 +99,22 @@ pub struct Arms {
 pub struct ArmConfig {
     /// The robot's limit profile.
     pub robot: RobotModel,
+    /// `sim` (the simulated Franka) or `franka` (a real arm over FCI at `address`).
+    pub backend: ArmBackendKind,
+    /// The control box's IP address (`franka` backend), e.g. "172.16.0.2".
+    pub address: String,
+    /// Where the simulated arm starts (rad).
+    pub start_q: [f64; 7],
+}
+
+/// Which arm driver a bilbo-arm runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmBackendKind {
+    /// The simulated Franka (the default: everything runs without a lab).
+    Sim,
+    /// A real FER or FR3 over FCI (franka-rs).
+    Franka,
 }
 
 /// Which limits the planner plans against.

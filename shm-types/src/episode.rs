@@ -23,6 +23,9 @@ wire_code! {
         Abort = 2, "abort";
         /// Report the current (or last) episode.
         Status = 3, "status";
+        /// Stream the newest trajectory on the trajectory service (an operator-planned motion,
+        /// or a test's); refused while an episode runs. It passes the same acceptance.
+        Execute = 4, "execute";
     }
 }
 
@@ -161,7 +164,7 @@ impl EpisodeCommand {
         }
     }
 
-    /// An abort or status command (no parameters).
+    /// An abort, status or execute command (no parameters).
     pub fn simple(request_id: u64, command: CommandCode) -> Self {
         EpisodeCommand {
             version: WIRE_VERSION,
@@ -197,8 +200,8 @@ impl EpisodeCommand {
                 }
                 self.bag.validate_name(Field::new(TY, "bag"))?;
             }
-            CommandCode::Abort | CommandCode::Status => {
-                let reason = "abort and status commands take no parameters";
+            CommandCode::Abort | CommandCode::Status | CommandCode::Execute => {
+                let reason = "abort, status and execute commands take no parameters";
                 for (name, v) in [
                     ("state", self.state),
                     ("mode", self.mode),
@@ -376,7 +379,9 @@ impl EpisodeEvent {
         validate::reserved(Field::new(TY, "reserved2"), &self.reserved2)?;
         validate::reserved(Field::new(TY, "reserved3"), &self.reserved3)?;
         validate::int(Field::new(TY, "seq"), self.seq, 1, u64::MAX)?;
-        validate::int(Field::new(TY, "episode_id"), self.episode_id, 1, u64::MAX)?;
+        // A fault can happen outside any episode (episode id 0); everything else belongs to one.
+        let min_id = u64::from(kind != EventKind::Fault);
+        validate::int(Field::new(TY, "episode_id"), self.episode_id, min_id, u64::MAX)?;
         self.text.validate(Field::new(TY, "text"))?;
         if has_metrics {
             self.metrics

@@ -66,6 +66,21 @@ impl Schedule {
         })
     }
 
+    /// Joins the grid of tick 0 at `epoch_ns` at its first tick not in the past at `now_ns`,
+    /// without counting the ticks before it as overruns: a thread that starts later than its
+    /// sibling (both arms share one grid, so a tick number means the same instant to both)
+    /// begins on the shared numbering.
+    pub fn joining(epoch_ns: u64, period_ns: u64, now_ns: u64) -> Result<Self, ScheduleError> {
+        let mut s = Schedule::new(epoch_ns, period_ns)?;
+        s.next_tick = now_ns.saturating_sub(epoch_ns).div_ceil(period_ns);
+        Ok(s)
+    }
+
+    /// The tick that will run next.
+    pub fn next_tick_number(&self) -> u64 {
+        self.next_tick
+    }
+
     /// The loop period (ns).
     pub fn period_ns(&self) -> u64 {
         self.period_ns
@@ -187,6 +202,17 @@ mod tests {
         assert_eq!((w.tick, w.lateness_ns(), w.skipped), (1, 2_500_000, 0));
         let w = wait_for_next_tick(&clock, &mut s);
         assert_eq!((w.tick, w.skipped, w.lateness_ns()), (4, 2, 0));
+    }
+
+    #[test]
+    fn joining_late_starts_on_the_shared_numbering_without_overruns() {
+        let clock = SimClock::new(7 * MS + 10);
+        let mut s = Schedule::joining(0, MS, clock.now_ns()).unwrap();
+        let w = wait_for_next_tick(&clock, &mut s);
+        assert_eq!((w.tick, w.deadline_ns, w.skipped), (8, 8 * MS, 0));
+        assert_eq!(s.overruns(), 0);
+        let exact = Schedule::joining(0, MS, 3 * MS).unwrap();
+        assert_eq!(exact.next_tick_number(), 3);
     }
 
     #[test]

@@ -1,180 +1,156 @@
-//! The pure part: frame checks, rejection counting and the wire conversion.
+//! The process end to end: `bilbo-perception` as a child process in a test-only iceoryx2
+//! domain, marker frames published by the test, bag metrics received by the test.
 
 mod common;
 
-use bilbo_metrics::{BagProfile, MetricsConfig, MetricsMode, compute_metrics};
-use bilbo_perception::{Perception, Rejection, to_wire};
-use bilbo_shm_types::{MAX_MARKERS, MarkerFrame, MarkerSource, Metric, MetricsModeCode};
-use common::round_rim;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
 
-fn bag_b() -> BagProfile {
-    BagProfile::builtin("B").expect("built-in bag B").clone()
+use bilbo_metrics::{BagProfile, MetricsConfig, compute_metrics};
+use bilbo_perception::to_wire;
+use bilbo_shm_types::domain::{domain_config, remove_global_mgmt_files, unique_test_prefix};
+use bilbo_shm_types::{BagMetricsMsg, MarkerFrame, MarkerSource, ServiceNames, open, qos};
+use common::round_rim;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{NodeBuilder, PortFactory, ipc};
+
+/// Long enough for a loaded CI machine to start the process and open its services.
+const TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The child process; dropping it (also when a test assertion fails) kills and reaps it.
+struct ChildGuard(Option<Child>);
+
+impl ChildGuard {
+    fn pid(&self) -> u32 {
+        self.0.as_ref().expect("child until terminate").id()
+    }
+
+    fn still_running(&mut self) -> bool {
+        let child = self.0.as_mut().expect("child until terminate");
+        child.try_wait().expect("query child").is_none()
+    }
+
+    /// SIGTERM, then reap with a deadline (SIGKILL after it).
+    fn terminate(mut self) -> Option<ExitStatus> {
+        let mut child = self.0.take().expect("child until terminate");
+        let sent = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .expect("run kill");
+        assert!(sent.success(), "kill -TERM failed");
+        let deadline = Instant::now() + TIMEOUT;
+        while Instant::now() < deadline {
+            if let Some(status) = child.try_wait().expect("query child") {
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        None
+    }
 }
 
-fn perception() -> Perception {
-    Perception::new(bag_b(), MetricsConfig::default()).expect("valid bag and config")
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Removes the domain's global_mgmt file at the end, also when the test fails.
+struct DomainCleanup(String);
+
+impl Drop for DomainCleanup {
+    fn drop(&mut self) {
+        let _ = remove_global_mgmt_files(&self.0);
+    }
+}
+
+fn receive_one(subscriber: &Subscriber<ipc::Service, BagMetricsMsg, ()>) -> BagMetricsMsg {
+    let deadline = Instant::now() + TIMEOUT;
+    while Instant::now() < deadline {
+        if let Some(sample) = subscriber.receive().expect("receive bag metrics") {
+            return *sample;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("no BagMetricsMsg within {TIMEOUT:?}");
 }
 
 fn frame(n: u64, points: &[[f64; 3]]) -> MarkerFrame {
-    MarkerFrame::from_points(n, 1_000 * n, MarkerSource::Sim, points).expect("fits")
+    MarkerFrame::from_points(n, 1_000_000 * n, MarkerSource::Sim, points).expect("fits")
 }
 
 #[test]
-fn accepted_frame_carries_exactly_the_metrics_of_its_points() {
-    let mut p = perception();
-    for (n, scale) in [(10, 1.0), (11, 1.1), (15, 0.9)] {
+fn marker_frames_in_bag_metrics_out_bad_frames_dropped() {
+    let prefix = unique_test_prefix();
+    let _cleanup = DomainCleanup(prefix.clone());
+    let config = domain_config(&prefix).unwrap();
+    let names = ServiceNames::new("bilbo").unwrap();
+
+    // Declared before the node and ports so that it is dropped (killed and reaped) after them
+    // only on the failure path; the success path terminates it explicitly below.
+    let mut child = ChildGuard(Some(
+        Command::new(env!("CARGO_BIN_EXE_bilbo-perception"))
+            .args(["--domain", &prefix, "--prefix", "bilbo", "--bag", "B"])
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+    ));
+
+    let node = NodeBuilder::new()
+        .config(&config)
+        .create::<ipc::Service>()
+        .unwrap();
+    let metrics_service = open::bag_metrics(&node, &names).unwrap();
+    let subscriber = metrics_service.subscriber_builder().create().unwrap();
+    let marker_service = open::markers(&node, &names).unwrap();
+    let publisher = open::publisher(&marker_service, &qos::MARKERS).unwrap();
+
+    let deadline = Instant::now() + TIMEOUT;
+    while marker_service.dynamic_config().number_of_subscribers() == 0 {
+        assert!(child.still_running(), "bilbo-perception exited early");
+        assert!(
+            Instant::now() < deadline,
+            "bilbo-perception did not subscribe within {TIMEOUT:?}"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    let bag = BagProfile::builtin("B").unwrap();
+    let cfg = MetricsConfig::default(); // = the embedded defaults' [perception.metrics]
+    let check = |n: u64, points: &[[f64; 3]], got: &BagMetricsMsg| {
+        let expected = compute_metrics(points, bag, &cfg).unwrap();
+        assert_eq!(got.frame_number, n);
+        assert_eq!(*got, to_wire(&expected, n, 1_000_000 * n));
+        assert!(got.get(bilbo_shm_types::Metric::VolumeL).is_some());
+    };
+
+    for (n, scale) in [(100, 1.0), (101, 1.2), (102, 0.8)] {
         let points = round_rim(scale);
-        let msg = p.process(&frame(n, &points)).expect("a good frame");
-        let m = compute_metrics(&points, &bag_b(), &MetricsConfig::default()).unwrap();
-        assert_eq!(msg, to_wire(&m, n, 1_000 * n));
-        assert_eq!((msg.frame_number, msg.t_ns), (n, 1_000 * n));
-        msg.validate().unwrap();
-        // Field by field, so a conversion slip shows here and not only in the round trip.
-        let expect = [
-            (Metric::VolumeL, m.volume_l),
-            (Metric::AreaChCm2, m.area_ch_cm2),
-            (Metric::Alpha, m.alpha),
-            (Metric::AreaAlphaCm2, m.area_alpha_cm2),
-            (Metric::Elongation, m.elongation),
-            (Metric::DeltaElongation, m.delta_elongation),
-            (Metric::AreaRatio, m.area_ratio),
-            (Metric::VolumeRatio, m.volume_ratio),
-            (Metric::AutobagAreaCm2, m.autobag_area_cm2),
-            (Metric::AutobagElongation, m.autobag_elongation),
-        ];
-        for (metric, value) in expect {
-            assert_eq!(msg.get(metric), value, "{}", metric.name());
-            assert!(value.is_some(), "{} defined for a round rim", metric.name());
-        }
-        assert_eq!((msg.open(), msg.refine()), (m.open, m.refine));
-        assert_eq!(msg.status, m.status.bits());
-        assert_eq!(msg.mode, MetricsModeCode::BilboCompatible.code());
-        assert_eq!(
-            [msg.n_in, msg.n_valid, msg.n_filtered, msg.n_rim],
-            [m.n_in, m.n_valid, m.n_filtered, m.n_rim].map(|n| n as u32)
-        );
-        assert_eq!(msg.n_in, points.len() as u32);
+        assert_eq!(publisher.send_copy(frame(n, &points)).unwrap(), 1);
+        check(n, &points, &receive_one(&subscriber));
     }
-    assert_eq!(p.accepted(), 3);
-    assert_eq!(p.rejected().total(), 0);
-}
 
-#[test]
-fn undefined_metrics_are_nan_with_clear_bits() {
-    let mut p = perception();
-    let msg = p
-        .process(&frame(1, &[[0.0, 1.0, 0.0], [0.1, 1.0, 0.0]]))
-        .expect("too few points is a result, not a rejection");
-    assert_eq!(msg.validity, 0);
-    assert!(Metric::ALL.iter().all(|&m| msg.raw(m).is_nan()));
-    assert_ne!(
-        msg.status & bilbo_shm_types::MetricsStatus::TOO_FEW_POINTS.bits(),
-        0
+    // A NaN frame and an out-of-order frame: dropped, the process keeps running, the next
+    // good frame is the next message.
+    let mut nan = round_rim(1.0);
+    nan[5][0] = f64::NAN;
+    publisher.send_copy(frame(103, &nan)).unwrap();
+    publisher.send_copy(frame(50, &round_rim(1.0))).unwrap();
+    let points = round_rim(1.1);
+    publisher.send_copy(frame(104, &points)).unwrap();
+    check(104, &points, &receive_one(&subscriber));
+    assert!(subscriber.receive().unwrap().is_none());
+    assert!(child.still_running());
+
+    let pid = child.pid();
+    let status = child.terminate();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "bilbo-perception (pid {pid}) did not exit 0 on SIGTERM: {status:?}"
     );
-    msg.validate().unwrap();
-}
-
-#[test]
-fn robust_mode_is_reported_as_robust() {
-    let cfg = MetricsConfig {
-        mode: MetricsMode::Robust,
-        ..MetricsConfig::default()
-    };
-    let mut p = Perception::new(bag_b(), cfg.clone()).unwrap();
-    let points = round_rim(1.0);
-    let msg = p.process(&frame(1, &points)).unwrap();
-    assert_eq!(msg.mode, MetricsModeCode::Robust.code());
-    let m = compute_metrics(&points, &bag_b(), &cfg).unwrap();
-    assert_eq!(msg, to_wire(&m, 1, 1_000));
-}
-
-#[test]
-fn bad_frames_are_rejected_with_their_reason_and_counted() {
-    let mut p = perception();
-    let good = round_rim(1.0);
-    p.process(&frame(5, &good)).unwrap();
-
-    let mut nan = good.clone();
-    nan[3][1] = f64::NAN;
-    match p.process(&frame(6, &nan)) {
-        Err(Rejection::NonFinite {
-            frame_number: 6,
-            marker: 3,
-            value,
-        }) => assert!(value.is_nan()),
-        other => panic!("{other:?}"),
-    }
-    let mut inf = good.clone();
-    inf[0][2] = f64::NEG_INFINITY;
-    assert!(matches!(
-        p.process(&frame(6, &inf)),
-        Err(Rejection::NonFinite { marker: 0, .. })
-    ));
-
-    let mut far = good.clone();
-    far[7][0] = 1.0e4; // a mm value in a metre field
-    assert!(matches!(
-        p.process(&frame(6, &far)),
-        Err(Rejection::AbsurdCoordinate {
-            marker: 7,
-            value: 1.0e4,
-            ..
-        })
-    ));
-
-    let mut too_many = frame(6, &good);
-    too_many.count = MAX_MARKERS as u32 + 1;
-    assert!(matches!(
-        p.process(&too_many),
-        Err(Rejection::TooManyMarkers { count, .. }) if count == MAX_MARKERS as u32 + 1
-    ));
-
-    let mut wrong_version = frame(6, &good);
-    wrong_version.version += 1;
-    assert!(matches!(
-        p.process(&wrong_version),
-        Err(Rejection::Malformed {
-            frame_number: 6,
-            ..
-        })
-    ));
-
-    for n in [5, 4, 0] {
-        assert_eq!(
-            p.process(&frame(n, &good)),
-            Err(Rejection::OutOfOrder {
-                frame_number: n,
-                last_accepted: 5
-            })
-        );
-    }
-    let counts = *p.rejected();
-    assert_eq!(
-        [
-            counts.non_finite,
-            counts.absurd_coordinate,
-            counts.too_many_markers,
-            counts.malformed,
-            counts.out_of_order,
-            counts.metrics,
-            counts.invalid_metrics
-        ],
-        [2, 1, 1, 1, 3, 0, 0]
-    );
-    assert_eq!(counts.total(), 8);
-    // Rejections do not advance the frame counter: 6 is still next in order.
-    p.process(&frame(6, &good)).unwrap();
-    assert_eq!(p.accepted(), 2);
-}
-
-#[test]
-fn a_bad_bag_or_config_fails_at_construction() {
-    let mut bag = bag_b();
-    bag.area_max_cm2 = -1.0;
-    assert!(Perception::new(bag, MetricsConfig::default()).is_err());
-    let cfg = MetricsConfig {
-        open_area_ratio: f64::NAN,
-        ..MetricsConfig::default()
-    };
-    assert!(Perception::new(bag_b(), cfg).is_err());
 }

@@ -1,0 +1,262 @@
+//! The body of one arm's real-time thread: one call of [`ArmLoop::tick`] per 1 ms period.
+//!
+//! Per tick, and nothing else: sleep until the absolute deadline, read the arm's state from its
+//! blackboard and validate it, take a command from the supervisor if one is queued, let the
+//! [`ArmStreamer`] decide the setpoint (it passes the arm's FCI check before it is emitted),
+//! write it to the setpoint blackboard, and hand a record to the supervisor. No allocation, no
+//! lock, no logging, no syscall but the sleep (blackboard reads and writes make none —
+//! iceoryx2.md addendum); `tests/zero_alloc.rs` counts.
+//!
+//! The loop is generic over the [`Clock`] and over where setpoints go and states come from
+//! ([`SetpointSink`], [`StateSource`]), so it runs on iceoryx2 blackboards in the daemon and on a
+//! simulated clock in tests.
+
+use std::sync::atomic::Ordering;
+
+use bilbo_control_core::{
+    ArmStreamer, Clock, LoopStats, Mode, Schedule, Wake, wait_for_next_tick,
+};
+use bilbo_shm_types::{Arm, ArmState, JointSetpoint, LoopMode, WIRE_VERSION};
+
+use crate::handoff::{ArmShared, Commanded, PlanBuffer, RtCommand, RtEvent, Shared, TickRecord};
+
+/// Where setpoints go (the arm's setpoint blackboard).
+pub trait SetpointSink {
+    /// Publishes `sp` (latest value).
+    fn write(&mut self, sp: &JointSetpoint);
+}
+
+/// Where arm states come from (the arm's state blackboard).
+pub trait StateSource {
+    /// The newest state (possibly the same as last time, possibly invalid: it is validated).
+    fn read(&mut self) -> ArmState;
+}
+
+/// Ticks between two statistics snapshots handed to the supervisor.
+pub const STATS_EVERY: u64 = 250;
+
+/// One arm's loop state.
+pub struct ArmLoop<'a, C: Clock, O: SetpointSink, I: StateSource> {
+    arm: Arm,
+    clock: &'a C,
+    schedule: Schedule,
+    stats: LoopStats,
+    streamer: ArmStreamer<'a>,
+    plan: Option<PlanBuffer>,
+    plan_id: u64,
+    emitted: u64,
+    last_state_seq: u64,
+    out: O,
+    input: I,
+    shared: &'a Shared,
+}
+
+impl<C: Clock, O: SetpointSink, I: StateSource> std::fmt::Debug for ArmLoop<'_, C, O, I> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ArmLoop")
+            .field("arm", &self.arm)
+            .field("plan_id", &self.plan_id)
+            .field("emitted", &self.emitted)
+            .finish()
+    }
+}
+
+impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
+    /// A loop for `arm` on `schedule` (shared start with the other arm).
+    pub fn new(
+        arm: Arm,
+        clock: &'a C,
+        schedule: Schedule,
+        stats: LoopStats,
+        streamer: ArmStreamer<'a>,
+        out: O,
+        input: I,
+        shared: &'a Shared,
+    ) -> Self {
+        let me = ArmLoop {
+            arm,
+            clock,
+            schedule,
+            stats,
+            streamer,
+            plan: None,
+            plan_id: 0,
+            emitted: 0,
+            last_state_seq: 0,
+            out,
+            input,
+            shared,
+        };
+        me.publish_commanded();
+        me
+    }
+
+    fn mine(&self) -> &'a ArmShared {
+        &self.shared.arms[self.arm.index()]
+    }
+
+    /// The loop until the supervisor says exit (it does so only once the arm is at rest).
+    pub fn run(&mut self) {
+        while !self.shared.exit.load(Ordering::Relaxed) {
+            self.tick();
+        }
+        self.mine()
+            .mode
+            .store(LoopMode::Ended.code(), Ordering::Relaxed);
+    }
+
+    /// One period: sleep to the next deadline, then do the tick's work.
+    pub fn tick(&mut self) {
+        let wake = wait_for_next_tick(self.clock, &mut self.schedule);
+        self.stats.record_wake(&wake);
+        self.work(&wake);
+        let done = self.clock.now_ns();
+        self.stats.record_compute(done.saturating_sub(wake.woke_ns));
+        let cycles = self.mine().cycles.fetch_add(1, Ordering::Relaxed) + 1;
+        if cycles % STATS_EVERY == 0 {
+            self.mine().stats.force_push(self.stats.snapshot());
+        }
+    }
+
+    fn work(&mut self, wake: &Wake) {
+        let mine = self.mine();
+        // 1. The arm's state.
+        let state = self.input.read();
+        let mut fresh_state = None;
+        if state.validate_for(self.arm).is_ok() {
+            if !state.is_unset() && state.seq != self.last_state_seq {
+                self.last_state_seq = state.seq;
+                mine.state_seen_ns.store(wake.woke_ns, Ordering::Relaxed);
+                mine.error_flags.store(state.error_flags, Ordering::Relaxed);
+                fresh_state = Some(state);
+            }
+        } else {
+            mine.bad_states.fetch_add(1, Ordering::Relaxed);
+        }
+
+        // 2. A command from the supervisor.
+        if let Some(RtCommand::Begin {
+            plan_id,
+            plan,
+            start_tick,
+        }) = mine.commands.pop()
+        {
+            match self.streamer.begin(plan.as_slice(), start_tick) {
+                Ok(()) => {
+                    if let Some(old) = self.plan.replace(plan) {
+                        let _ = mine.returned.push(old);
+                    }
+                    self.plan_id = plan_id;
+                    mine.plan_id.store(plan_id, Ordering::Relaxed);
+                    mine.samples
+                        .store(self.plan.as_ref().map_or(0, |p| p.as_slice().len()) as u64, Ordering::Relaxed);
+                    let _ = mine.events.push(RtEvent::Began { plan_id });
+                }
+                Err(error) => {
+                    let _ = mine.returned.push(plan);
+                    let _ = mine.events.push(RtEvent::BeginRefused { plan_id, error });
+                }
+            }
+        }
+
+        // 3. The setpoint.
+        let stop = self.shared.stop_requested.load(Ordering::Relaxed);
+        let streaming = matches!(self.streamer.mode(), Mode::Streaming { .. });
+        let plan = if streaming {
+            self.plan.as_ref().map(|p| p.as_slice())
+        } else {
+            None
+        };
+        let before = self.streamer.mode();
+        let out = self.streamer.tick(wake.tick, plan, stop);
+        let mut written = None;
+        if let Some(sp) = out.setpoint {
+            self.emitted += 1;
+            let on_plan = matches!(out.mode, Mode::Streaming { .. }) || out.done;
+            let msg = JointSetpoint {
+                version: WIRE_VERSION,
+                sample: if on_plan { out.index as u32 } else { 0 },
+                seq: self.emitted,
+                t_ns: wake.deadline_ns,
+                plan_id: if on_plan { self.plan_id } else { 0 },
+                q: sp.q,
+                dq: sp.dq,
+                ddq: sp.ddq,
+            };
+            self.out.write(&msg);
+            written = Some(msg);
+            if on_plan {
+                mine.sample.store(out.index as u64, Ordering::Relaxed);
+            }
+        }
+        if out.prevented.is_some() {
+            mine.prevented.fetch_add(1, Ordering::Relaxed);
+            if let Some(violation) = out.prevented {
+                let _ = mine.events.push(RtEvent::Prevented { violation });
+            }
+        }
+        if out.done {
+            let _ = mine.events.push(RtEvent::Finished {
+                plan_id: self.plan_id,
+            });
+        }
+        match (before, out.mode) {
+            (Mode::Stopping { .. }, Mode::Stopping { .. }) => {}
+            (_, Mode::Stopping { cause }) => {
+                mine.stops.fetch_add(1, Ordering::Relaxed);
+                let _ = mine.events.push(RtEvent::StopStarted { cause });
+            }
+            (Mode::Stopping { .. }, Mode::Holding) => {
+                let _ = mine.events.push(RtEvent::AtRest);
+            }
+            _ => {}
+        }
+        if !matches!(out.mode, Mode::Streaming { .. }) && self.plan_id != 0 {
+            self.plan_id = 0;
+            mine.plan_id.store(0, Ordering::Relaxed);
+        }
+        mine.mode.store(loop_mode(out.mode).code(), Ordering::Relaxed);
+        self.publish_commanded();
+
+        // 4. The record.
+        let record = TickRecord {
+            tick: wake.tick,
+            deadline_ns: wake.deadline_ns,
+            woke_ns: wake.woke_ns,
+            setpoint: written,
+            arm_state: fresh_state,
+        };
+        if mine.records.push(record).is_err() {
+            mine.records_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    fn publish_commanded(&self) {
+        let c = self.streamer.commanded();
+        self.mine().commanded.store(&Commanded {
+            q: c.q,
+            dq: c.dq,
+            ddq: c.ddq,
+        });
+    }
+
+    /// The streamer (for tests).
+    pub fn streamer(&self) -> &ArmStreamer<'a> {
+        &self.streamer
+    }
+
+    /// The setpoint sink (for tests).
+    pub fn sink(&self) -> &O {
+        &self.out
+    }
+}
+
+/// The wire code of a streamer mode.
+pub fn loop_mode(mode: Mode) -> LoopMode {
+    match mode {
+        Mode::Holding => LoopMode::Holding,
+        Mode::Streaming { .. } => LoopMode::Streaming,
+        Mode::Stopping { .. } => LoopMode::Stopping,
+        Mode::Faulted => LoopMode::Faulted,
+    }
+}

@@ -1,0 +1,114 @@
+//! Starting one arm's real-time thread: its own iceoryx2 node and ports (ports are `!Send`,
+//! iceoryx2.md trap 7, so they are made on the thread that uses them), the arm's first state,
+//! the streamer holding where the arm is commanded, the real-time settings, then the loop.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::thread::JoinHandle;
+
+use bilbo_config::JointLimits;
+use bilbo_control_core::{ArmStreamer, LoopStats, Schedule, StopSettings};
+use bilbo_process::rt::{self, MonotonicClock, RtSettings};
+use bilbo_process::{create_node, monotonic_ns};
+use bilbo_shm_types::{Arm, RobotModelCode, ServiceNames};
+
+use crate::arm_loop::{ArmLoop, StateSource};
+use crate::handoff::Shared;
+use crate::shm_io::{arm_state_source, setpoint_sink};
+
+/// The 1 kHz period.
+pub const PERIOD_NS: u64 = 1_000_000;
+
+/// Everything one arm thread needs.
+#[derive(Debug, Clone)]
+pub struct ArmThreadConfig {
+    /// Which arm.
+    pub arm: Arm,
+    /// iceoryx2 domain.
+    pub domain: Option<String>,
+    /// Service names.
+    pub names: ServiceNames,
+    /// The arm's own limits (every setpoint passes them).
+    pub limits: JointLimits,
+    /// The robot model the arm must report.
+    pub model: RobotModelCode,
+    /// The common stop.
+    pub stop: StopSettings,
+    /// Real-time settings.
+    pub rt: RtSettings,
+    /// Tick 0 of the shared grid (CLOCK_MONOTONIC ns).
+    pub epoch_ns: u64,
+    /// Missed-deadline budget (ns).
+    pub deadline_budget_ns: u64,
+    /// How long to wait for the arm's first state (ns).
+    pub arm_wait_ns: u64,
+}
+
+/// Spawns the thread; it ends when [`Shared::exit`] is set, or with an error it could not
+/// start with.
+pub fn spawn(config: ArmThreadConfig, shared: Arc<Shared>) -> std::io::Result<JoinHandle<Result<(), String>>> {
+    std::thread::Builder::new()
+        .name(format!("rt-{}", config.arm.name()))
+        .spawn(move || run(&config, &shared))
+}
+
+fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
+    let arm = c.arm;
+    let node = create_node(c.domain.as_deref(), &format!("bilbo-control-{}", arm.name()))
+        .map_err(|e| e.to_string())?;
+    let sink = setpoint_sink(&node, &c.names, arm)?;
+    let started = monotonic_ns();
+    let give_up = || {
+        shared.exit.load(Ordering::Relaxed) || monotonic_ns().saturating_sub(started) > c.arm_wait_ns
+    };
+    let mut source = arm_state_source(&node, &c.names, arm, give_up)?;
+    // The arm's first state: where it is commanded now is where the streamer holds.
+    let first = loop {
+        let s = source.read();
+        if s.validate_for(arm).is_ok() && !s.is_unset() {
+            break s;
+        }
+        if give_up() {
+            return Err(format!(
+                "{} arm: no valid state from its bilbo-arm within {} ms",
+                arm.name(),
+                c.arm_wait_ns / 1_000_000
+            ));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    };
+    if first.robot_model != c.model.code() {
+        return Err(format!(
+            "{} arm: the arm reports robot model code {} but the configuration says {} — \
+             refusing to drive it with the wrong limits",
+            arm.name(),
+            first.robot_model,
+            c.model.name()
+        ));
+    }
+    let streamer = ArmStreamer::new(&c.limits, first.q_commanded, c.stop)
+        .map_err(|e| format!("{} arm: {e}", arm.name()))?;
+    let stats = LoopStats::new(PERIOD_NS, c.deadline_budget_ns).map_err(|e| e.to_string())?;
+
+    let report = rt::apply_to_current_thread(&c.rt);
+    for w in &report.warnings {
+        tracing::warn!("{} arm thread: {w}", arm.name());
+    }
+    shared.arms[arm.index()]
+        .realtime
+        .store(report.fifo, Ordering::Relaxed);
+
+    let clock = MonotonicClock;
+    let schedule = Schedule::joining(c.epoch_ns, PERIOD_NS, clock_now(&clock))
+        .map_err(|e| e.to_string())?;
+    let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared);
+    arm_loop.run();
+    drop(arm_loop);
+    drop(node);
+    Ok(())
+}
+
+fn clock_now(c: &MonotonicClock) -> u64 {
+    use bilbo_control_core::Clock;
+    c.now_ns()
+}

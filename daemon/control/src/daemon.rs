@@ -1,0 +1,835 @@
+//! The supervisor thread of bilbo-control: everything that is not the 1 kHz tick.
+//!
+//! Each cycle (every [`CYCLE`]): take termination signals, peers' heartbeats, the arm threads'
+//! events, records and statistics; take new trajectories off the trajectory service; serve
+//! episode commands; decide with the [`Supervisor`] whether both arms must stop; publish the
+//! status, the heartbeat and systemd's watchdog. A stop is one flag both arm threads read every
+//! tick, so both start their synchronised stop on the same tick (or the next).
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use bilbo_config::{BilboConfig, JointLimits};
+use bilbo_control_core::{
+    CommandedState, Freshness, LoopStatsSnapshot, StopDynamics, StopReason, StopSettings,
+    Supervisor, SupervisorBounds, SupervisorInputs, accept_trajectory,
+};
+use bilbo_process::rt::{self, CpuDmaLatency, RtSettings};
+use bilbo_process::{HeartbeatSender, PeerWatch, Termination, create_node, monotonic_ns, notify};
+use bilbo_shm_types::open::{self, Blackboard, EpisodeService, TrajectoryService};
+use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
+use bilbo_shm_types::{
+    Arm, BimanualSample, CommandCode, ControlStatus, EpisodeCommand, EpisodePhase, EpisodeReply,
+    EpisodeStage, EventKind, HealthStatus, LoopMode, MAX_TRAJECTORY_SAMPLES, ProcessKind,
+    ReplyStatus, RobotModelCode, ServiceNames, TrajectoryHeader, qos, validate_trajectory,
+};
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::writer::EntryHandleMut;
+use iceoryx2::prelude::ipc;
+
+use crate::arm_thread::{self, ArmThreadConfig};
+use crate::handoff::{Commanded, PlanBuffer, RtCommand, RtEvent, Shared};
+use crate::wire;
+
+/// The supervisor's cycle.
+pub const CYCLE: Duration = Duration::from_millis(2);
+/// Status and STATUS= lines.
+const STATUS_EVERY_NS: u64 = 100_000_000;
+const STATUS_LINE_EVERY_NS: u64 = 1_000_000_000;
+/// A latched fault clears once its cause is gone and both arms have held for this long.
+const FAULT_CLEAR_NS: u64 = 1_000_000_000;
+
+/// What the daemon is started with.
+#[derive(Debug, Clone)]
+pub struct DaemonOptions {
+    /// iceoryx2 domain.
+    pub domain: Option<String>,
+    /// Service names.
+    pub names: ServiceNames,
+    /// The configuration.
+    pub config: BilboConfig,
+}
+
+/// A trajectory received and copied into the daemon's own buffers.
+#[derive(Debug)]
+struct Received {
+    header: TrajectoryHeader,
+    left: PlanBuffer,
+    right: PlanBuffer,
+}
+
+/// One arm's configuration as the daemon uses it.
+#[derive(Debug, Clone)]
+struct ArmSetup {
+    limits: JointLimits,
+    model: RobotModelCode,
+}
+
+fn model_code(m: bilbo_config::RobotModel) -> RobotModelCode {
+    match m {
+        bilbo_config::RobotModel::Fer => RobotModelCode::Fer,
+        bilbo_config::RobotModel::Fr3 => RobotModelCode::Fr3,
+        bilbo_config::RobotModel::Fr3_2025 => RobotModelCode::Fr3_2025,
+    }
+}
+
+/// The running daemon.
+pub struct Daemon {
+    options: DaemonOptions,
+    arms: [ArmSetup; 2],
+    shared: Arc<Shared>,
+    threads: Vec<(Arm, JoinHandle<Result<(), String>>)>,
+    termination: Termination,
+    node: Node<ipc::Service>,
+    _trajectory_service: TrajectoryService<ipc::Service>,
+    trajectories: Subscriber<ipc::Service, [BimanualSample], TrajectoryHeader>,
+    _episode_service: EpisodeService<ipc::Service>,
+    episode_server: Server<ipc::Service, EpisodeCommand, (), EpisodeReply, ()>,
+    events: Publisher<ipc::Service, bilbo_shm_types::EpisodeEvent, ()>,
+    _status_board: Blackboard<ipc::Service>,
+    _status_writer: iceoryx2::port::writer::Writer<ipc::Service, u32>,
+    status: EntryHandleMut<ipc::Service, u32, ControlStatus>,
+    heartbeat: HeartbeatSender,
+    peers: PeerWatch,
+    supervisor: Supervisor,
+    bounds: SupervisorBounds,
+    pool: [Vec<PlanBuffer>; 2],
+    newest: Option<Received>,
+    stats: [Option<LoopStatsSnapshot>; 2],
+    started_ns: u64,
+    event_seq: u64,
+    status_seq: u64,
+    accepted: u64,
+    rejected: u64,
+    last_fault: String,
+    clear_since_ns: Option<u64>,
+    last_status_ns: u64,
+    last_status_line_ns: u64,
+    last_cycles: [u64; 2],
+    ready: bool,
+    epoch_ns: u64,
+    _dma: Option<CpuDmaLatency>,
+}
+
+impl std::fmt::Debug for Daemon {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Daemon").field("prefix", &self.options.names.prefix()).finish()
+    }
+}
+
+fn err<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> String + '_ {
+    move |e| format!("{what}: {e}")
+}
+
+impl Daemon {
+    /// Opens every service, allocates every buffer and starts both arm threads.
+    pub fn start(options: DaemonOptions, termination: Termination) -> Result<Daemon, String> {
+        let c = &options.config;
+        let (left_limits, right_limits) = c.arm_limits();
+        let arms = [
+            ArmSetup {
+                limits: left_limits,
+                model: model_code(c.arms.left.robot),
+            },
+            ArmSetup {
+                limits: right_limits,
+                model: model_code(c.arms.right.robot),
+            },
+        ];
+        let k = &c.control;
+        if k.lock_memory {
+            if let Err(w) = rt::lock_memory() {
+                tracing::warn!("{w}");
+            }
+        }
+        let dma = if k.cpu_dma_latency {
+            match CpuDmaLatency::hold_zero() {
+                Ok(d) => Some(d),
+                Err(w) => {
+                    tracing::warn!("{w}");
+                    None
+                }
+            }
+        } else {
+            None
+        };
+
+        let names = &options.names;
+        let node = create_node(options.domain.as_deref(), "bilbo-control").map_err(|e| e.to_string())?;
+        let trajectory_service = open::trajectory(&node, names).map_err(|e| e.to_string())?;
+        let trajectories = trajectory_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("trajectory subscriber: {e:?}"))?;
+        let episode_service = open::episode(&node, names).map_err(|e| e.to_string())?;
+        let episode_server = episode_service
+            .server_builder()
+            .create()
+            .map_err(|e| format!("episode server: {e:?} (is another bilbo-control running on this prefix?)"))?;
+        let events_service = open::events(&node, names).map_err(|e| e.to_string())?;
+        let events = open::publisher(&events_service, &qos::EVENTS).map_err(|e| e.to_string())?;
+        let status_board = match open::create_status_blackboard(&node, names) {
+            Ok(b) => b,
+            Err(create) => open::open_status_blackboard(&node, names)
+                .map_err(|open| format!("status blackboard: cannot create ({create}) nor open ({open})"))?,
+        };
+        let status_writer = status_board
+            .writer_builder()
+            .create()
+            .map_err(|e| format!("status writer: {e:?}"))?;
+        let status = status_writer
+            .entry::<ControlStatus>(&BLACKBOARD_KEY)
+            .map_err(|e| format!("status entry: {e:?}"))?;
+        let heartbeat =
+            HeartbeatSender::new(&node, names, ProcessKind::Control).map_err(|e| e.to_string())?;
+        let peers = PeerWatch::new(
+            &node,
+            names,
+            &[
+                ProcessKind::Planner,
+                ProcessKind::Perception,
+                ProcessKind::ArmLeft,
+                ProcessKind::ArmRight,
+                ProcessKind::Mocap,
+            ],
+        )?;
+
+        let bounds = SupervisorBounds {
+            max_arm_state_age_ns: k.max_arm_state_age_ms * 1_000_000,
+            max_planner_age_ns: None,
+            max_perception_age_ns: None,
+            max_index_divergence: Some(k.max_index_divergence),
+        };
+        let dynamics = StopDynamics {
+            acceleration_fraction: k.stop_acceleration_fraction,
+            jerk_fraction: k.stop_jerk_fraction,
+        };
+        dynamics.check().map_err(err("control.stop_*"))?;
+        let stop = StopSettings::worst_case(&[&arms[0].limits, &arms[1].limits], dynamics);
+
+        // Two buffers per arm: one streaming, one receiving the next plan.
+        let pool = [
+            vec![
+                PlanBuffer::with_capacity(MAX_TRAJECTORY_SAMPLES),
+                PlanBuffer::with_capacity(MAX_TRAJECTORY_SAMPLES),
+            ],
+            vec![
+                PlanBuffer::with_capacity(MAX_TRAJECTORY_SAMPLES),
+                PlanBuffer::with_capacity(MAX_TRAJECTORY_SAMPLES),
+            ],
+        ];
+
+        let shared = Arc::new(Shared::default());
+        let epoch_ns = monotonic_ns();
+        let mut threads = Vec::new();
+        for arm in Arm::BOTH {
+            let cpu = k.cpu[arm.index()];
+            let cfg = ArmThreadConfig {
+                arm,
+                domain: options.domain.clone(),
+                names: names.clone(),
+                limits: arms[arm.index()].limits.clone(),
+                model: arms[arm.index()].model,
+                stop,
+                rt: RtSettings {
+                    fifo_priority: (k.rt_priority > 0).then_some(k.rt_priority),
+                    cpu: usize::try_from(cpu).ok(),
+                    prefault_stack_kib: 256,
+                },
+                epoch_ns,
+                deadline_budget_ns: k.deadline_budget_us * 1_000,
+                arm_wait_ns: k.arm_wait_ms * 1_000_000,
+            };
+            let handle = arm_thread::spawn(cfg, Arc::clone(&shared))
+                .map_err(err("cannot spawn an arm thread"))?;
+            threads.push((arm, handle));
+        }
+
+        Ok(Daemon {
+            arms,
+            shared,
+            threads,
+            termination,
+            node,
+            _trajectory_service: trajectory_service,
+            trajectories,
+            _episode_service: episode_service,
+            episode_server,
+            events,
+            _status_board: status_board,
+            _status_writer: status_writer,
+            status,
+            heartbeat,
+            peers,
+            supervisor: Supervisor::new(bounds),
+            bounds,
+            pool,
+            newest: None,
+            stats: [None, None],
+            started_ns: monotonic_ns(),
+            event_seq: 0,
+            status_seq: 0,
+            accepted: 0,
+            rejected: 0,
+            last_fault: String::new(),
+            clear_since_ns: None,
+            last_status_ns: 0,
+            last_status_line_ns: 0,
+            last_cycles: [0, 0],
+            ready: false,
+            epoch_ns,
+            _dma: dma,
+            options,
+        })
+    }
+
+    /// Runs until SIGTERM/SIGINT (both arms stopped and at rest, then exit) or an arm thread
+    /// that cannot run.
+    pub fn run(mut self) -> Result<(), String> {
+        let result = self.cycle_until_done();
+        self.shared.stop_requested.store(true, Ordering::Relaxed);
+        // Give a running stop time to reach rest before the threads end.
+        let deadline = monotonic_ns() + 10_000_000_000;
+        while !self.arms_quiet() && monotonic_ns() < deadline {
+            std::thread::sleep(CYCLE);
+        }
+        self.shared.exit.store(true, Ordering::Relaxed);
+        notify::stopping("stopping: arms at rest");
+        let _ = self.heartbeat.send(HealthStatus::Stopping, monotonic_ns());
+        for (arm, handle) in self.threads.drain(..) {
+            match handle.join() {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => tracing::error!("{} arm thread: {e}", arm.name()),
+                Err(_) => tracing::error!("{} arm thread panicked", arm.name()),
+            }
+        }
+        self.publish_status(monotonic_ns());
+        result
+    }
+
+    fn arms_quiet(&self) -> bool {
+        self.shared.arms.iter().all(|a| {
+            matches!(
+                a.mode(),
+                LoopMode::Holding | LoopMode::Faulted | LoopMode::Starting | LoopMode::Ended
+            )
+        })
+    }
+
+    fn cycle_until_done(&mut self) -> Result<(), String> {
+        loop {
+            let now = monotonic_ns();
+            if let Some(signal) = self.termination.requested() {
+                tracing::info!("{signal:?}: stopping both arms");
+                self.latch(StopReason::Signal { signal }, now);
+                return Ok(());
+            }
+            for (arm, handle) in &self.threads {
+                if handle.is_finished() {
+                    let arm = *arm;
+                    let idx = self.threads.iter().position(|(a, _)| *a == arm).unwrap_or(0);
+                    let (_, h) = self.threads.remove(idx);
+                    let why = match h.join() {
+                        Ok(Ok(())) => "ended".to_owned(),
+                        Ok(Err(e)) => e,
+                        Err(_) => "panicked".to_owned(),
+                    };
+                    return Err(format!("{} arm thread: {why}", arm.name()));
+                }
+            }
+            self.peers.poll(now);
+            self.drain_arm_threads(now);
+            self.receive_trajectories(now);
+            self.serve_commands(now);
+            self.supervise(now);
+            if !self.ready
+                && self
+                    .shared
+                    .arms
+                    .iter()
+                    .all(|a| a.mode() != LoopMode::Starting)
+            {
+                self.ready = true;
+                tracing::info!("both arm loops running");
+                notify::ready("ready: both arms holding");
+            }
+            self.housekeeping(now);
+            std::thread::sleep(CYCLE);
+        }
+    }
+
+    fn drain_arm_threads(&mut self, now: u64) {
+        for arm in Arm::BOTH {
+            let i = arm.index();
+            let a = &self.shared.arms[i];
+            while let Some(b) = a.returned.pop() {
+                self.pool[i].push(b);
+            }
+            while let Some(s) = a.stats.pop() {
+                self.stats[i] = Some(s);
+            }
+            while a.records.pop().is_some() {
+                // The recorder consumes these (bilbo-recording); without one they are dropped
+                // here, after the counters in ArmShared already saw them.
+            }
+            let mut events = Vec::new();
+            while let Some(e) = a.events.pop() {
+                events.push(e);
+            }
+            for e in events {
+                self.on_rt_event(arm, e, now);
+            }
+        }
+    }
+
+    fn on_rt_event(&mut self, arm: Arm, e: RtEvent, now: u64) {
+        match e {
+            RtEvent::Began { plan_id } => tracing::info!("{} arm: streaming plan {plan_id}", arm.name()),
+            RtEvent::Finished { plan_id } => tracing::info!("{} arm: plan {plan_id} done", arm.name()),
+            RtEvent::BeginRefused { plan_id, error } => {
+                let msg = format!("{} arm refused plan {plan_id} at its start: {error}", arm.name());
+                self.fault(&msg, now);
+                // The other arm may have begun: stop both.
+                self.shared.stop_requested.store(true, Ordering::Relaxed);
+                self.clear_since_ns = None;
+            }
+            RtEvent::StopStarted { cause } => {
+                tracing::warn!("{} arm: synchronised stop ({cause:?})", arm.name());
+            }
+            RtEvent::Prevented { violation } => {
+                let msg = format!("{} arm: a setpoint was held back: {violation}", arm.name());
+                self.fault(&msg, now);
+            }
+            RtEvent::AtRest => tracing::info!("{} arm: at rest after the stop", arm.name()),
+        }
+    }
+
+    fn fault(&mut self, msg: &str, now: u64) {
+        tracing::error!("{msg}");
+        self.last_fault = msg.to_owned();
+        self.publish_event(EventKind::Fault, 0, msg, now);
+    }
+
+    fn publish_event(&mut self, kind: EventKind, episode_id: u64, msg: &str, now: u64) {
+        self.event_seq += 1;
+        let ev = wire::event(
+            self.event_seq,
+            now,
+            kind,
+            EpisodeStage::NotRunning,
+            episode_id,
+            0,
+            None,
+            msg,
+        );
+        if let Err(e) = self.events.send_copy(ev) {
+            tracing::warn!("event not published: {e:?}");
+        }
+    }
+
+    fn receive_trajectories(&mut self, now: u64) {
+        loop {
+            let sample = match self.trajectories.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => return,
+                Err(e) => {
+                    tracing::warn!("trajectory receive: {e:?}");
+                    return;
+                }
+            };
+            let header = *sample.user_header();
+            let samples = sample.payload();
+            if let Err(e) = validate_trajectory(&header, samples) {
+                self.rejected += 1;
+                let msg = format!("trajectory rejected on arrival: {e}");
+                self.fault(&msg, now);
+                continue;
+            }
+            let (Some(mut left), Some(mut right)) = (self.pool[0].pop(), self.pool[1].pop()) else {
+                self.rejected += 1;
+                self.fault("trajectory dropped: both plan buffers are in use", now);
+                continue;
+            };
+            let n = samples.len();
+            let filled = left
+                .fill(samples.iter().map(|s| s.q_left))
+                .and_then(|()| right.fill(samples.iter().map(|s| s.q_right)));
+            if filled.is_err() || n == 0 {
+                self.pool[0].push(left);
+                self.pool[1].push(right);
+                self.rejected += 1;
+                self.fault(&format!("trajectory of {n} samples does not fit the buffers"), now);
+                continue;
+            }
+            if let Some(old) = self.newest.replace(Received { header, left, right }) {
+                self.pool[0].push(old.left);
+                self.pool[1].push(old.right);
+            }
+        }
+    }
+
+    fn serve_commands(&mut self, now: u64) {
+        loop {
+            let active = match self.episode_server.receive() {
+                Ok(Some(a)) => a,
+                Ok(None) => return,
+                Err(e) => {
+                    tracing::warn!("episode receive: {e:?}");
+                    return;
+                }
+            };
+            let cmd = *active.payload();
+            let request_id = cmd.request_id.max(1);
+            let reply = match cmd.validate() {
+                Err(e) => self.reject(request_id, &format!("invalid command: {e}")),
+                Ok(()) => match cmd.command() {
+                    Ok(CommandCode::Execute) => match self.execute(now) {
+                        Ok(msg) => self.accept(request_id, &msg),
+                        Err(msg) => {
+                            self.rejected += 1;
+                            self.last_fault = msg.clone();
+                            self.publish_event(EventKind::Fault, 0, &msg, now);
+                            self.reject(request_id, &msg)
+                        }
+                    },
+                    Ok(CommandCode::Abort) => {
+                        self.shared.stop_requested.store(true, Ordering::Relaxed);
+                        self.clear_since_ns = None;
+                        self.accept(request_id, "aborting: both arms stop together")
+                    }
+                    Ok(CommandCode::Status) => self.accept(request_id, &self.status_line()),
+                    Ok(CommandCode::Start) => self.reject(
+                        request_id,
+                        "episodes are not available in this build of bilbo-control yet",
+                    ),
+                    Err(e) => self.reject(request_id, &e.to_string()),
+                },
+            };
+            if let Err(e) = active.send_copy(reply) {
+                tracing::warn!("episode reply not sent: {e:?}");
+            }
+        }
+    }
+
+    fn accept(&self, request_id: u64, msg: &str) -> EpisodeReply {
+        wire::reply(
+            request_id,
+            ReplyStatus::Accepted,
+            EpisodePhase::Idle,
+            EpisodeStage::NotRunning,
+            0,
+            0,
+            msg,
+        )
+    }
+
+    fn reject(&self, request_id: u64, msg: &str) -> EpisodeReply {
+        wire::reply(
+            request_id,
+            ReplyStatus::Rejected,
+            EpisodePhase::Idle,
+            EpisodeStage::NotRunning,
+            0,
+            0,
+            msg,
+        )
+    }
+
+    /// Accepts the newest received trajectory and starts it on both arms.
+    fn execute(&mut self, now: u64) -> Result<String, String> {
+        if let Some(reason) = self.supervisor.latched() {
+            return Err(format!("refused: a fault is latched ({reason}); it clears once its cause is gone and the arms have held for 1 s"));
+        }
+        if self.shared.stop_requested.load(Ordering::Relaxed) {
+            return Err("refused: a stop is in progress".into());
+        }
+        for arm in Arm::BOTH {
+            let mode = self.shared.arms[arm.index()].mode();
+            if mode != LoopMode::Holding {
+                return Err(format!("refused: the {} arm is {} (not holding)", arm.name(), mode.name()));
+            }
+        }
+        let Some(rx) = self.newest.take() else {
+            return Err("refused: no trajectory has been received".into());
+        };
+        let result = self.check_plan(&rx);
+        match result {
+            Ok((msg, plan_id)) => {
+                // The buffers now belong to the arm threads (they hand them back).
+                let Received { left, right, .. } = rx;
+                let start_tick = self.start_tick(now);
+                let pushed_left = self.shared.arms[0].commands.push(RtCommand::Begin {
+                    plan_id,
+                    plan: left,
+                    start_tick,
+                });
+                let pushed_right = self.shared.arms[1].commands.push(RtCommand::Begin {
+                    plan_id,
+                    plan: right,
+                    start_tick,
+                });
+                let mut lost = false;
+                if let Err(RtCommand::Begin { plan, .. }) = pushed_left {
+                    self.pool[0].push(plan);
+                    lost = true;
+                }
+                if let Err(RtCommand::Begin { plan, .. }) = pushed_right {
+                    self.pool[1].push(plan);
+                    lost = true;
+                }
+                if lost {
+                    // One arm might start alone: stop both (never happens with queues drained
+                    // every tick, but the invariant does not rest on timing).
+                    self.shared.stop_requested.store(true, Ordering::Relaxed);
+                    return Err("an arm thread's command queue was full: both arms stop".into());
+                }
+                self.accepted += 1;
+                Ok(msg)
+            }
+            Err(msg) => {
+                self.pool[0].push(rx.left);
+                self.pool[1].push(rx.right);
+                Err(msg)
+            }
+        }
+    }
+}
+
+impl Daemon {
+    fn commanded(&self, arm: Arm) -> Result<CommandedState, String> {
+        let c: Commanded = self.shared.arms[arm.index()]
+            .commanded
+            .load()
+            .ok_or_else(|| format!("the {} arm has no commanded state yet", arm.name()))?;
+        Ok(CommandedState {
+            q: c.q,
+            dq: c.dq,
+            ddq: c.ddq,
+        })
+    }
+
+    /// The acceptance gate: robot models, then the FCI-exact verification of both halves
+    /// against each arm's own limits, from the arms' commanded state at rest.
+    fn check_plan(&self, rx: &Received) -> Result<(String, u64), String> {
+        let h = &rx.header;
+        for (arm, code) in [(Arm::Left, h.robot_left), (Arm::Right, h.robot_right)] {
+            let want = self.arms[arm.index()].model;
+            if code != want.code() {
+                let found = RobotModelCode::from_code(code).map_or("unknown", |m| m.name());
+                return Err(format!(
+                    "plan {} rejected: its {} half was planned for a {found} but the {} arm is a {}",
+                    h.plan_id,
+                    arm.name(),
+                    arm.name(),
+                    want.name()
+                ));
+            }
+        }
+        let left_now = self.commanded(Arm::Left)?;
+        let right_now = self.commanded(Arm::Right)?;
+        let rest = bilbo_trajectory::RestTolerance {
+            velocity: self.options.config.limits.rest_velocity,
+            acceleration: self.options.config.limits.rest_acceleration,
+        };
+        let plan = accept_trajectory(
+            rx.left.as_slice(),
+            rx.right.as_slice(),
+            &self.arms[0].limits,
+            &self.arms[1].limits,
+            &left_now,
+            &right_now,
+            rest,
+        )
+        .map_err(|r| format!("plan {} rejected before any setpoint was sent: {r}", h.plan_id))?;
+        Ok((
+            format!(
+                "plan {} accepted: {} samples ({:.3} s) on both arms",
+                h.plan_id,
+                plan.samples(),
+                plan.duration_s()
+            ),
+            h.plan_id,
+        ))
+    }
+
+    /// The shared tick both arms start an accepted plan on.
+    fn start_tick(&self, now: u64) -> u64 {
+        let delay = self.options.config.control.start_delay_ms;
+        // Ticks are numbered on the grid that started at the daemon's epoch; `now` in ticks
+        // since then plus the delay. Both threads hold until that tick.
+        (now.saturating_sub(self.epoch_ns()) / arm_thread::PERIOD_NS) + delay
+    }
+
+    fn epoch_ns(&self) -> u64 {
+        self.epoch_ns
+    }
+
+    fn latch(&mut self, reason: StopReason, now: u64) {
+        let first = self.supervisor.latched().is_none();
+        let inputs = self.inputs(now, None);
+        let _ = self.supervisor.update(&inputs);
+        self.shared.stop_requested.store(true, Ordering::Relaxed);
+        self.clear_since_ns = None;
+        if first {
+            let msg = format!("stopping both arms: {reason}");
+            self.fault(&msg, now);
+        }
+    }
+
+    fn inputs(&self, now: u64, signal: Option<bilbo_control_core::TerminationSignal>) -> SupervisorInputs {
+        let fresh = |ns: u64| Freshness {
+            last_seen_ns: (ns != 0).then_some(ns),
+        };
+        let a = &self.shared.arms;
+        let beat = |p: ProcessKind| Freshness {
+            last_seen_ns: self.peers.last(p).map(|b| b.received_ns),
+        };
+        let both_streaming = a.iter().all(|x| x.mode() == LoopMode::Streaming)
+            && a[0].plan_id.load(Ordering::Relaxed) == a[1].plan_id.load(Ordering::Relaxed);
+        SupervisorInputs {
+            now_ns: now,
+            arm_state: [
+                fresh(a[0].state_seen_ns.load(Ordering::Relaxed)),
+                fresh(a[1].state_seen_ns.load(Ordering::Relaxed)),
+            ],
+            arm_error_flags: [
+                a[0].error_flags.load(Ordering::Relaxed),
+                a[1].error_flags.load(Ordering::Relaxed),
+            ],
+            planner: beat(ProcessKind::Planner),
+            perception: beat(ProcessKind::Perception),
+            signal,
+            plan_indices: both_streaming.then(|| {
+                [
+                    a[0].sample.load(Ordering::Relaxed),
+                    a[1].sample.load(Ordering::Relaxed),
+                ]
+            }),
+        }
+    }
+
+    fn supervise(&mut self, now: u64) {
+        if !self.ready {
+            return;
+        }
+        let inputs = self.inputs(now, self.termination.requested());
+        let was = self.supervisor.latched();
+        if let Some(reason) = self.supervisor.update(&inputs) {
+            self.shared.stop_requested.store(true, Ordering::Relaxed);
+            if was.is_none() {
+                self.clear_since_ns = None;
+                let msg = format!("stopping both arms: {reason}");
+                self.fault(&msg, now);
+            }
+        }
+        // Clearing: the cause is gone and both arms have held for FAULT_CLEAR_NS.
+        let stop = self.shared.stop_requested.load(Ordering::Relaxed);
+        if stop {
+            let cause_gone = bilbo_control_core::check(&self.bounds, &inputs).is_none();
+            let holding = self
+                .shared
+                .arms
+                .iter()
+                .all(|a| a.mode() == LoopMode::Holding);
+            if cause_gone && holding {
+                let since = *self.clear_since_ns.get_or_insert(now);
+                if now.saturating_sub(since) >= FAULT_CLEAR_NS || self.supervisor.latched().is_none() {
+                    if self.supervisor.latched().is_some() {
+                        tracing::info!("fault cleared: its cause is gone and both arms hold");
+                    }
+                    self.supervisor.clear();
+                    self.shared.stop_requested.store(false, Ordering::Relaxed);
+                    self.clear_since_ns = None;
+                }
+            } else {
+                self.clear_since_ns = None;
+            }
+        }
+    }
+
+    fn housekeeping(&mut self, now: u64) {
+        let status = if self.supervisor.latched().is_some() {
+            HealthStatus::Degraded
+        } else if self.ready {
+            HealthStatus::Ready
+        } else {
+            HealthStatus::Starting
+        };
+        if let Err(e) = self.heartbeat.tick(status, now) {
+            tracing::warn!("{e}");
+        }
+        if now.saturating_sub(self.last_status_ns) >= STATUS_EVERY_NS {
+            self.last_status_ns = now;
+            self.publish_status(now);
+            // The watchdog: only while both loops advance.
+            let cycles = [
+                self.shared.arms[0].cycles.load(Ordering::Relaxed),
+                self.shared.arms[1].cycles.load(Ordering::Relaxed),
+            ];
+            if self.ready && cycles[0] > self.last_cycles[0] && cycles[1] > self.last_cycles[1] {
+                notify::watchdog();
+            }
+            self.last_cycles = cycles;
+            // Late subscribers of the events history get it on the next update.
+            let _ = iceoryx2::port::update_connections::UpdateConnections::update_connections(&self.events);
+        }
+        if now.saturating_sub(self.last_status_line_ns) >= STATUS_LINE_EVERY_NS {
+            self.last_status_line_ns = now;
+            notify::status(&self.status_line());
+        }
+    }
+
+    fn publish_status(&mut self, now: u64) {
+        self.status_seq += 1;
+        let arms = [
+            wire::arm_status(&self.shared.arms[0], self.stats[0].as_ref()),
+            wire::arm_status(&self.shared.arms[1], self.stats[1].as_ref()),
+        ];
+        let fault = match self.supervisor.latched() {
+            Some(r) => format!("latched: {r}"),
+            None => self.last_fault.clone(),
+        };
+        let s = wire::control_status(
+            self.status_seq,
+            now,
+            now.saturating_sub(self.started_ns),
+            self.accepted,
+            self.rejected,
+            arms,
+            &fault,
+        );
+        self.status.update_with_copy(s);
+    }
+
+    fn status_line(&self) -> String {
+        let a = &self.shared.arms;
+        let p99 = |i: usize| {
+            self.stats[i]
+                .as_ref()
+                .map_or(0, |s| s.wakeup_latency.p99_ns / 1000)
+        };
+        format!(
+            "left {} right {} | p99 {}/{} us | accepted {} rejected {}{}",
+            a[0].mode().name(),
+            a[1].mode().name(),
+            p99(0),
+            p99(1),
+            self.accepted,
+            self.rejected,
+            match self.supervisor.latched() {
+                Some(r) => format!(" | fault: {}", r.code()),
+                None => String::new(),
+            }
+        )
+    }
+
+    /// The iceoryx2 node (for tests).
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+}

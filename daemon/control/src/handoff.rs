@@ -1,0 +1,270 @@
+//! What passes between the supervisor thread and the two real-time arm threads.
+//!
+//! No locks: commands and records travel through crossbeam's bounded lock-free `ArrayQueue`s
+//! (push and pop never allocate), and the few values the supervisor reads every cycle (mode,
+//! progress, the commanded state, the arm's newest state) are atomics, the commanded state
+//! behind a sequence counter so a reader never sees half of one tick and half of the next.
+//! Plan buffers are allocated once, before the loops start, and move back and forth: the real-time
+//! thread never frees one (it hands it back).
+
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+
+use bilbo_control_core::{LoopStatsSnapshot, StopCause, StreamerError};
+use bilbo_shm_types::{ArmState, JOINTS, JointSetpoint, Joints, LoopMode};
+use bilbo_trajectory::Violation;
+use crossbeam::queue::ArrayQueue;
+
+/// One arm's trajectory, owned storage with a capacity fixed at start.
+#[derive(Debug)]
+pub struct PlanBuffer {
+    samples: Box<[Joints]>,
+    len: usize,
+}
+
+impl PlanBuffer {
+    /// A buffer for up to `capacity` samples (allocated and touched now).
+    pub fn with_capacity(capacity: usize) -> PlanBuffer {
+        PlanBuffer {
+            samples: vec![[0.0; JOINTS]; capacity].into_boxed_slice(),
+            len: 0,
+        }
+    }
+
+    /// Replaces the content; Err if `samples` exceed the capacity.
+    pub fn fill(&mut self, samples: impl ExactSizeIterator<Item = Joints>) -> Result<(), usize> {
+        let n = samples.len();
+        if n > self.samples.len() {
+            return Err(n);
+        }
+        for (dst, src) in self.samples.iter_mut().zip(samples) {
+            *dst = src;
+        }
+        self.len = n;
+        Ok(())
+    }
+
+    /// The samples.
+    pub fn as_slice(&self) -> &[Joints] {
+        &self.samples[..self.len]
+    }
+
+    /// The capacity.
+    pub fn capacity(&self) -> usize {
+        self.samples.len()
+    }
+}
+
+/// From the supervisor to one arm thread.
+#[derive(Debug)]
+pub enum RtCommand {
+    /// Stream `plan` from the shared tick `start_tick`.
+    Begin {
+        /// The plan's id (for the setpoints and the records).
+        plan_id: u64,
+        /// This arm's half.
+        plan: PlanBuffer,
+        /// The tick of its first sample (the same for both arms).
+        start_tick: u64,
+    },
+}
+
+/// From one arm thread to the supervisor.
+#[derive(Debug, Clone)]
+pub enum RtEvent {
+    /// A plan started streaming.
+    Began {
+        /// Its id.
+        plan_id: u64,
+    },
+    /// A plan was refused at its start (the arm was not where or how the plan starts).
+    BeginRefused {
+        /// Its id.
+        plan_id: u64,
+        /// Why.
+        error: StreamerError,
+    },
+    /// A plan's last sample was emitted.
+    Finished {
+        /// Its id.
+        plan_id: u64,
+    },
+    /// A stop began.
+    StopStarted {
+        /// Why.
+        cause: StopCause,
+    },
+    /// A setpoint was held back because it would have violated a limit.
+    Prevented {
+        /// What it would have violated.
+        violation: Violation,
+    },
+    /// The stop ended at rest.
+    AtRest,
+}
+
+/// One tick of one arm, for the recording and the status.
+#[derive(Debug, Clone, Copy)]
+pub struct TickRecord {
+    /// The shared tick.
+    pub tick: u64,
+    /// Its deadline (CLOCK_MONOTONIC ns).
+    pub deadline_ns: u64,
+    /// When the thread woke.
+    pub woke_ns: u64,
+    /// The setpoint written this tick (`None`: nothing was safe to send).
+    pub setpoint: Option<JointSetpoint>,
+    /// The newest arm state read this tick (validated), if any had arrived.
+    pub arm_state: Option<ArmState>,
+}
+
+/// The commanded state behind a sequence counter (odd while being written).
+#[derive(Debug, Default)]
+pub struct CommandedCell {
+    seq: AtomicU64,
+    q: [AtomicU64; JOINTS],
+    dq: [AtomicU64; JOINTS],
+    ddq: [AtomicU64; JOINTS],
+}
+
+/// A consistent copy of the commanded state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Commanded {
+    /// Positions.
+    pub q: Joints,
+    /// Backward-difference velocities.
+    pub dq: Joints,
+    /// Backward-difference accelerations.
+    pub ddq: Joints,
+}
+
+impl CommandedCell {
+    /// Writes (single writer: the arm's real-time thread).
+    pub fn store(&self, c: &Commanded) {
+        self.seq.fetch_add(1, Ordering::AcqRel);
+        for j in 0..JOINTS {
+            self.q[j].store(c.q[j].to_bits(), Ordering::Relaxed);
+            self.dq[j].store(c.dq[j].to_bits(), Ordering::Relaxed);
+            self.ddq[j].store(c.ddq[j].to_bits(), Ordering::Relaxed);
+        }
+        self.seq.fetch_add(1, Ordering::AcqRel);
+    }
+
+    /// Reads a consistent copy (`None` before the first store).
+    pub fn load(&self) -> Option<Commanded> {
+        loop {
+            let before = self.seq.load(Ordering::Acquire);
+            if before == 0 {
+                return None;
+            }
+            if before % 2 == 1 {
+                std::hint::spin_loop();
+                continue;
+            }
+            let mut c = Commanded {
+                q: [0.0; JOINTS],
+                dq: [0.0; JOINTS],
+                ddq: [0.0; JOINTS],
+            };
+            for j in 0..JOINTS {
+                c.q[j] = f64::from_bits(self.q[j].load(Ordering::Relaxed));
+                c.dq[j] = f64::from_bits(self.dq[j].load(Ordering::Relaxed));
+                c.ddq[j] = f64::from_bits(self.ddq[j].load(Ordering::Relaxed));
+            }
+            if self.seq.load(Ordering::Acquire) == before {
+                return Some(c);
+            }
+        }
+    }
+}
+
+/// What the supervisor reads of one arm thread every cycle.
+#[derive(Debug)]
+pub struct ArmShared {
+    /// Ticks run.
+    pub cycles: AtomicU64,
+    /// [`LoopMode`] code.
+    pub mode: AtomicU8,
+    /// The plan being streamed (0: none).
+    pub plan_id: AtomicU64,
+    /// Index of the last emitted plan sample.
+    pub sample: AtomicU64,
+    /// Samples of the plan.
+    pub samples: AtomicU64,
+    /// The last emitted command.
+    pub commanded: CommandedCell,
+    /// When a new arm state was last seen (CLOCK_MONOTONIC ns; 0: never).
+    pub state_seen_ns: AtomicU64,
+    /// The newest arm state's error flags.
+    pub error_flags: AtomicU64,
+    /// Arm states that failed validation.
+    pub bad_states: AtomicU64,
+    /// Setpoints held back by the FCI check.
+    pub prevented: AtomicU64,
+    /// Stops run.
+    pub stops: AtomicU64,
+    /// SCHED_FIFO was granted.
+    pub realtime: AtomicBool,
+    /// Tick records dropped because the supervisor did not drain them in time.
+    pub records_dropped: AtomicU64,
+    /// Commands to the thread.
+    pub commands: ArrayQueue<RtCommand>,
+    /// Buffers coming back from the thread.
+    pub returned: ArrayQueue<PlanBuffer>,
+    /// Events from the thread.
+    pub events: ArrayQueue<RtEvent>,
+    /// Per-tick records from the thread.
+    pub records: ArrayQueue<TickRecord>,
+    /// Loop statistics, a few times a second.
+    pub stats: ArrayQueue<LoopStatsSnapshot>,
+}
+
+/// Per-tick records buffered for the supervisor (4 s at 1 kHz).
+pub const RECORD_QUEUE: usize = 4096;
+
+impl ArmShared {
+    /// A fresh, empty hand-off (allocates its queues now).
+    pub fn new() -> ArmShared {
+        ArmShared {
+            cycles: AtomicU64::new(0),
+            mode: AtomicU8::new(LoopMode::Starting.code()),
+            plan_id: AtomicU64::new(0),
+            sample: AtomicU64::new(0),
+            samples: AtomicU64::new(0),
+            commanded: CommandedCell::default(),
+            state_seen_ns: AtomicU64::new(0),
+            error_flags: AtomicU64::new(0),
+            bad_states: AtomicU64::new(0),
+            prevented: AtomicU64::new(0),
+            stops: AtomicU64::new(0),
+            realtime: AtomicBool::new(false),
+            records_dropped: AtomicU64::new(0),
+            commands: ArrayQueue::new(4),
+            returned: ArrayQueue::new(4),
+            events: ArrayQueue::new(256),
+            records: ArrayQueue::new(RECORD_QUEUE),
+            stats: ArrayQueue::new(2),
+        }
+    }
+
+    /// The loop mode.
+    pub fn mode(&self) -> LoopMode {
+        LoopMode::from_code(self.mode.load(Ordering::Relaxed)).unwrap_or(LoopMode::Starting)
+    }
+}
+
+impl Default for ArmShared {
+    fn default() -> Self {
+        ArmShared::new()
+    }
+}
+
+/// What both arm threads and the supervisor share.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// The supervisor's verdict: stop both arms (read by both threads every tick).
+    pub stop_requested: AtomicBool,
+    /// End the threads (after the arms are at rest).
+    pub exit: AtomicBool,
+    /// Left, right.
+    pub arms: [ArmShared; 2],
+}

@@ -1,0 +1,36 @@
+//! The flags every process of a stack takes, so `bilboctl up` starts them all the same way.
+
+use std::path::PathBuf;
+
+use bilbo_shm_types::ServiceNames;
+use clap::Args;
+
+/// Which stack a process belongs to and how it is configured.
+#[derive(Debug, Clone, Args)]
+pub struct StackArgs {
+    /// iceoryx2 domain (its `global.prefix`): processes in different domains never see each
+    /// other. iceoryx2's default domain when absent.
+    #[arg(long, value_name = "NAME")]
+    pub domain: Option<String>,
+    /// Service-name prefix (`<prefix>/v1/...`).
+    #[arg(long, default_value = bilbo_shm_types::services::DEFAULT_PREFIX, value_name = "PREFIX")]
+    pub prefix: String,
+    /// Configuration file layered over the embedded defaults.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Change one configuration key (`--set planner.method=tau`); repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+}
+
+impl StackArgs {
+    /// The service names under `--prefix`.
+    pub fn names(&self) -> Result<ServiceNames, String> {
+        ServiceNames::new(&self.prefix).map_err(|e| format!("--prefix {:?}: {e}", self.prefix))
+    }
+
+    /// The configuration: embedded defaults, then `--config`, then each `--set`.
+    pub fn load_config(&self) -> Result<bilbo_config::LoadedConfig, String> {
+        bilbo_config::load(self.config.as_deref(), &self.overrides).map_err(|e| e.to_string())
+    }
+}

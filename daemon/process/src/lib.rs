@@ -1,0 +1,27 @@
+//! The plumbing every bilbo process binary shares, so that each binary stays a thin shell:
+//!
+//! - [`node`]: an iceoryx2 node in the stack's domain, with iceoryx2's own signal handling off
+//!   (iceoryx2.md trap 8: a node that handles SIGTERM itself swallows it unless `wait` is
+//!   polled; we poll our own flag instead).
+//! - [`signals`]: SIGTERM/SIGINT as a flag the loops poll (signal-hook).
+//! - [`heartbeat`]: publishing one's own heartbeat and watching the peers'.
+//! - [`rt`]: the real-time side of a 1 kHz thread: CLOCK_MONOTONIC, `clock_nanosleep` with
+//!   TIMER_ABSTIME, SCHED_FIFO, `mlockall`, CPU affinity, stack prefaulting,
+//!   `/dev/cpu_dma_latency` — each granted or refused with a clear warning.
+//! - [`notify`]: systemd's notify protocol (sd-notify), a no-op outside systemd.
+//! - [`log`]: tracing to journald when its socket exists, to stderr otherwise.
+//! - [`args`]: the command-line flags every process takes (domain, prefix, config).
+
+pub mod args;
+pub mod heartbeat;
+pub mod log;
+pub mod node;
+pub mod notify;
+pub mod rt;
+pub mod signals;
+
+pub use args::StackArgs;
+pub use heartbeat::{HeartbeatSender, PeerWatch};
+pub use node::{NodeError, create_node};
+pub use rt::{MonotonicClock, RtReport, RtSettings, monotonic_ns};
+pub use signals::Termination;
