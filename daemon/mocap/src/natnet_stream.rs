@@ -240,6 +240,22 @@ impl NatNetStream {
         })
     }
 
+    /// Takes the server's SERVERINFO after a reconnect (the server may have restarted, with
+    /// another version or clock). The frame numbering and the counts carry on, so the
+    /// published frame numbers and time stamps stay increasing across reconnects.
+    pub fn reconnected(
+        &mut self,
+        version: Version,
+        high_res_clock_frequency: u64,
+    ) -> Result<(), NatNetStreamError> {
+        version
+            .validate()
+            .map_err(|error| NatNetStreamError::UnsupportedVersion { version, error })?;
+        self.config.version = version;
+        self.config.high_res_clock_frequency = high_res_clock_frequency;
+        Ok(())
+    }
+
     /// The configuration.
     pub fn config(&self) -> &NatNetStreamConfig {
         &self.config

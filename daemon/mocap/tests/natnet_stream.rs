@@ -341,6 +341,20 @@ fn time_stamps_are_receive_time_minus_server_latency_and_strictly_increase() {
 }
 
 #[test]
+fn a_reconnect_to_another_version_keeps_the_numbering() {
+    let mut s = NatNetStream::new(config(Version::new(3, 1, 0, 0))).unwrap();
+    let a = accepted(s.accept(&frame(500).datagram(SyntheticLayout::V3), from_server(), 10));
+    // Motive restarted and streams 4.1 now, counting from 1 again.
+    assert!(s.reconnected(Version::new(4, 2, 0, 0), FREQ).is_err());
+    assert_eq!(s.config().version, Version::new(3, 1, 0, 0));
+    s.reconnected(Version::V4_1, FREQ).unwrap();
+    let b = accepted(s.accept(&frame(1).datagram(SyntheticLayout::V4_1), from_server(), 20));
+    assert_eq!((a.frame_number, b.frame_number), (500, 501));
+    assert!(b.t_ns > a.t_ns);
+    assert_eq!(s.counts().frames, 2);
+}
+
+#[test]
 fn unsupported_versions_fail_at_construction() {
     for v in [Version::new(4, 2, 0, 0), Version::new(2, 10, 0, 0)] {
         assert!(matches!(

@@ -2,9 +2,10 @@
 
 use bilbo_metrics::{BagProfile, MetricsConfig, MetricsError, compute_metrics};
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
-use bilbo_shm_types::{BagMetricsMsg, MAX_MARKERS, MarkerFrame};
+use bilbo_shm_types::{BagMetricsMsg, MAX_MARKERS, MarkerFrame, SettledRequest};
 
 use crate::rejection::Rejection;
+use crate::settled::{SettledAnswer, SettledFrames};
 use crate::to_wire::to_wire;
 
 /// How many frames were rejected, per reason.
@@ -18,6 +19,8 @@ pub struct RejectionCounts {
     pub absurd_coordinate: u64,
     /// [`Rejection::OutOfOrder`].
     pub out_of_order: u64,
+    /// [`Rejection::TimeNotIncreasing`].
+    pub time_not_increasing: u64,
     /// [`Rejection::Malformed`].
     pub malformed: u64,
     /// [`Rejection::Metrics`].
@@ -33,6 +36,7 @@ impl RejectionCounts {
             + self.non_finite
             + self.absurd_coordinate
             + self.out_of_order
+            + self.time_not_increasing
             + self.malformed
             + self.metrics
             + self.invalid_metrics
@@ -44,6 +48,7 @@ impl RejectionCounts {
             Rejection::NonFinite { .. } => &mut self.non_finite,
             Rejection::AbsurdCoordinate { .. } => &mut self.absurd_coordinate,
             Rejection::OutOfOrder { .. } => &mut self.out_of_order,
+            Rejection::TimeNotIncreasing { .. } => &mut self.time_not_increasing,
             Rejection::Malformed { .. } => &mut self.malformed,
             Rejection::Metrics { .. } => &mut self.metrics,
             Rejection::InvalidMetrics { .. } => &mut self.invalid_metrics,
@@ -54,15 +59,18 @@ impl RejectionCounts {
 
 /// The perception of one bag: marker frames in, [`BagMetricsMsg`] out.
 ///
-/// Frames must arrive with strictly increasing frame numbers; the first accepted frame may
-/// have any number.
+/// Frames must arrive with strictly increasing frame numbers and time stamps; the first
+/// accepted frame may have any. Accepted frames are also kept in a ring
+/// ([`crate::SettledFrames`]) from which [`Perception::settled`] answers settled requests.
 #[derive(Debug, Clone)]
 pub struct Perception {
     bag: BagProfile,
     cfg: MetricsConfig,
-    last_accepted: Option<u64>,
+    /// Frame number and time stamp of the last accepted frame.
+    last_accepted: Option<(u64, u64)>,
     accepted: u64,
     rejected: RejectionCounts,
+    recent: SettledFrames,
 }
 
 impl Perception {
@@ -77,6 +85,7 @@ impl Perception {
             last_accepted: None,
             accepted: 0,
             rejected: RejectionCounts::default(),
+            recent: SettledFrames::new(),
         })
     }
 
@@ -104,25 +113,44 @@ impl Perception {
     pub fn process(&mut self, frame: &MarkerFrame) -> Result<BagMetricsMsg, Rejection> {
         let result = self.try_process(frame);
         match &result {
-            Ok(_) => {
+            Ok(msg) => {
                 self.accepted += 1;
-                self.last_accepted = Some(frame.frame_number);
+                self.last_accepted = Some((frame.frame_number, frame.t_ns));
+                self.recent.push(frame, msg);
             }
             Err(r) => self.rejected.count(r),
         }
         result
     }
 
+    /// The answer to a settled request, from the recent accepted frames (see
+    /// [`crate::SettledFrames::answer`]).
+    pub fn settled(&self, request: &SettledRequest) -> SettledAnswer {
+        self.recent.answer(request, &self.bag, &self.cfg)
+    }
+
+    /// Accepted frames held for settled requests.
+    pub fn recent_frames(&self) -> &SettledFrames {
+        &self.recent
+    }
+
     fn try_process(&self, frame: &MarkerFrame) -> Result<BagMetricsMsg, Rejection> {
         let frame_number = frame.frame_number;
         check_frame(frame)?;
-        if let Some(last_accepted) = self.last_accepted
-            && frame_number <= last_accepted
-        {
-            return Err(Rejection::OutOfOrder {
-                frame_number,
-                last_accepted,
-            });
+        if let Some((last_accepted, last_t_ns)) = self.last_accepted {
+            if frame_number <= last_accepted {
+                return Err(Rejection::OutOfOrder {
+                    frame_number,
+                    last_accepted,
+                });
+            }
+            if frame.t_ns <= last_t_ns {
+                return Err(Rejection::TimeNotIncreasing {
+                    frame_number,
+                    t_ns: frame.t_ns,
+                    last_t_ns,
+                });
+            }
         }
         let metrics = compute_metrics(frame.points(), &self.bag, &self.cfg).map_err(|error| {
             Rejection::Metrics {

@@ -50,6 +50,20 @@ pub enum Rejection {
         /// The last accepted frame.
         last_accepted: u64,
     },
+    /// The time stamp is not after the last accepted frame's (a source clock that went back,
+    /// or a replayed file with repeated times): a settled request selects frames by time, so
+    /// the order of time stamps must hold as well as that of frame numbers.
+    #[error(
+        "frame {frame_number}: time stamp {t_ns} ns is not after the last accepted frame's {last_t_ns} ns"
+    )]
+    TimeNotIncreasing {
+        /// The frame.
+        frame_number: u64,
+        /// Its time stamp (ns).
+        t_ns: u64,
+        /// The last accepted frame's time stamp (ns).
+        last_t_ns: u64,
+    },
     /// Another wire-level defect (version, source code, reserved bytes).
     #[error("frame {frame_number}: {error}")]
     Malformed {

@@ -168,6 +168,29 @@ fn bad_frames_are_rejected_with_their_reason_and_counted() {
 }
 
 #[test]
+fn time_stamps_must_increase_like_frame_numbers() {
+    let mut p = perception();
+    let good = round_rim(1.0);
+    let at =
+        |n: u64, t_ns: u64| MarkerFrame::from_points(n, t_ns, MarkerSource::Sim, &good).unwrap();
+    p.process(&at(1, 5_000)).unwrap();
+    for t_ns in [5_000, 4_999, 0] {
+        assert_eq!(
+            p.process(&at(2, t_ns)),
+            Err(Rejection::TimeNotIncreasing {
+                frame_number: 2,
+                t_ns,
+                last_t_ns: 5_000
+            })
+        );
+    }
+    assert_eq!(p.rejected().time_not_increasing, 3);
+    assert_eq!(p.rejected().total(), 3);
+    p.process(&at(2, 5_001)).unwrap();
+    assert_eq!(p.accepted(), 2);
+}
+
+#[test]
 fn a_bad_bag_or_config_fails_at_construction() {
     let mut bag = bag_b();
     bag.area_max_cm2 = -1.0;

@@ -1,27 +1,62 @@
-//! bilbo-mocap-replay: replays a Motive marker CSV export as [`MarkerFrame`]s on
-//! `<prefix>/v1/markers`, at the recording's rate (or as fast as possible with `--fast`).
+//! bilbo-mocap-replay: replays a recorded marker file — a Motive CSV marker export or a C3D
+//! file — as [`MarkerFrame`]s on `<prefix>/v1/markers`, at the recording's rate (or as fast as
+//! possible with `--fast`), and publishes `<prefix>/v1/heartbeat/mocap`.
 //!
 //! Each frame carries the visible markers (occluded ones are left out, as a live source does),
-//! the recording's frame number and its time in the recording (ns) as `t_ns`, source `replay`.
-//! The marker service keeps no history, so `--wait-subscribers N` holds the replay until N
-//! subscribers (e.g. bilbo-perception) are connected.
+//! the recording's frame number and, as `t_ns`, its time in the recording (`--stamp recording`,
+//! the default) or the CLOCK_MONOTONIC time it is published at (`--stamp monotonic`, so that a
+//! controller's settled requests, which name a CLOCK_MONOTONIC time, find the frames). A frame
+//! with more markers than a wire frame holds is skipped and counted. The marker service keeps
+//! no history, so `--wait-subscribers N` holds the replay until N subscribers (e.g.
+//! bilbo-perception) are connected. At the end it reports how many frames it published and how
+//! many of them reached at least one subscriber.
 
-use std::path::PathBuf;
+mod shell;
+
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use bilbo_mocap::{MarkerOptions, read_motive_marker_csv};
-use bilbo_shm_types::domain::domain_config;
-use bilbo_shm_types::{MarkerFrame, MarkerSource, ServiceNames, open, qos};
-use clap::Parser;
-use iceoryx2::prelude::{NodeBuilder, PortFactory, ipc};
+use bilbo_mocap::{
+    FrameLimits, MarkerOptions, MarkerRecording, check_points, read_c3d_markers,
+    read_motive_marker_csv,
+};
+use bilbo_perception::{Health, LogThrottle};
+use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
+use bilbo_shm_types::{
+    MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
+};
+use clap::{Parser, ValueEnum};
+use iceoryx2::prelude::PortFactory;
+use shell::{create_node, heartbeat_publisher, monotonic_ns};
 
-/// Replay a Motive marker CSV export on the marker service.
+/// The file formats the replay reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Format {
+    /// A Motive CSV export with marker columns.
+    Csv,
+    /// A C3D file (points).
+    C3d,
+}
+
+/// What `t_ns` of a replayed frame is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Stamp {
+    /// The frame's time in the recording (first frame at its recorded time, usually 0).
+    Recording,
+    /// CLOCK_MONOTONIC when the frame is published.
+    Monotonic,
+}
+
+/// Replay a recorded marker file (Motive CSV or C3D) on the marker service.
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
-    /// The Motive CSV export.
-    csv: PathBuf,
+    /// The recording: a Motive CSV marker export (`.csv`) or a C3D file (`.c3d`).
+    file: PathBuf,
+    /// The file format; by default from the file's extension.
+    #[arg(long, value_enum)]
+    format: Option<Format>,
     /// iceoryx2 domain prefix (`global.prefix`); iceoryx2's default domain when absent.
     #[arg(long)]
     domain: Option<String>,
@@ -34,6 +69,9 @@ struct Args {
     /// Wait until the marker service has this many subscribers before the first frame.
     #[arg(long, default_value_t = 0)]
     wait_subscribers: usize,
+    /// What each frame's `t_ns` is.
+    #[arg(long, value_enum, default_value = "recording")]
+    stamp: Stamp,
 }
 
 fn main() -> ExitCode {
@@ -57,64 +95,129 @@ fn ns(seconds: f64) -> u64 {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let recording =
-        read_motive_marker_csv(&args.csv, &MarkerOptions::default()).map_err(|e| e.to_string())?;
-    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
-    let mut builder = NodeBuilder::new();
-    let domain;
-    if let Some(prefix) = &args.domain {
-        domain = domain_config(prefix).map_err(|e| e.to_string())?;
-        builder = builder.config(&domain);
+fn format_of(path: &Path, explicit: Option<Format>) -> Result<Format, String> {
+    if let Some(format) = explicit {
+        return Ok(format);
     }
-    let node = builder
-        .create::<ipc::Service>()
-        .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("csv") => Ok(Format::Csv),
+        Some("c3d") => Ok(Format::C3d),
+        _ => Err(format!(
+            "{}: cannot tell the format from the extension (expected .csv or .c3d); pass --format csv|c3d",
+            path.display()
+        )),
+    }
+}
+
+fn read(path: &Path, format: Format) -> Result<MarkerRecording, String> {
+    let options = MarkerOptions::default();
+    match format {
+        Format::Csv => read_motive_marker_csv(path, &options),
+        Format::C3d => read_c3d_markers(path, &options),
+    }
+    .map_err(|e| e.to_string())
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let format = format_of(&args.file, args.format)?;
+    let recording = read(&args.file, format)?;
+    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let node = create_node(args.domain.as_deref())?;
     let service = open::markers(&node, &names).map_err(|e| e.to_string())?;
     let publisher = open::publisher(&service, &qos::MARKERS).map_err(|e| e.to_string())?;
+    let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Mocap)?;
+    let mut health = Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns());
+    let beat = |health: &mut Health| -> Result<(), String> {
+        match health.poll(monotonic_ns()) {
+            Some(b) => heartbeat
+                .send_copy(b)
+                .map(|_| ())
+                .map_err(|e| format!("publish heartbeat: {e:?}")),
+            None => Ok(()),
+        }
+    };
+    let stop = |health: &mut Health| {
+        let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
+    };
 
     while service.dynamic_config().number_of_subscribers() < args.wait_subscribers {
+        beat(&mut health)?;
         if node.wait(Duration::from_millis(10)).is_err() {
+            stop(&mut health);
             return Ok(());
         }
     }
     eprintln!(
-        "bilbo-mocap-replay: {} frames at {} Hz ({} marker labels) → {}",
+        "bilbo-mocap-replay: {} frames at {} Hz ({} marker labels, {:?}) → {}",
         recording.frames.len(),
         recording.rate_hz,
         recording.labels.len(),
+        format,
         names.markers().as_str()
     );
 
+    let limits = FrameLimits {
+        max_markers: MAX_MARKERS,
+        max_abs_coordinate_m: MAX_ABS_MARKER_M,
+    };
+    let mut skipped = LogThrottle::new(1_000_000_000);
+    let (mut published, mut delivered, mut rejected) = (0u64, 0u64, 0u64);
     let start = Instant::now();
     let t0 = recording.frames.first().map_or(0.0, |f| f.time_s);
     let mut points = Vec::new();
-    for frame in &recording.frames {
-        if !args.fast {
-            let due = Duration::from_secs_f64((frame.time_s - t0).max(0.0));
+    'frames: for frame in &recording.frames {
+        let due = Duration::from_secs_f64((frame.time_s - t0).max(0.0));
+        loop {
+            beat(&mut health)?;
             let now = start.elapsed();
-            if due > now && node.wait(due - now).is_err() {
-                return Ok(());
+            let wait = if args.fast || due <= now {
+                Duration::ZERO
+            } else {
+                (due - now).min(Duration::from_millis(10))
+            };
+            if node.wait(wait).is_err() {
+                break 'frames;
             }
-        } else if node.wait(Duration::ZERO).is_err() {
-            return Ok(());
+            if args.fast || start.elapsed() >= due {
+                break;
+            }
         }
         points.clear();
         points.extend(frame.visible());
-        let msg = MarkerFrame::from_points(
-            frame.frame_number,
-            ns(frame.time_s),
-            MarkerSource::Replay,
-            &points,
-        )
-        .map_err(|e| format!("frame {}: {e}", frame.frame_number))?;
-        publisher
+        if let Err(defect) = check_points(&points, &limits) {
+            rejected += 1;
+            if let Some(more) = skipped.allow(monotonic_ns()) {
+                eprintln!(
+                    "bilbo-mocap-replay: frame {} skipped: {defect} ({more} more skipped since the last report)",
+                    frame.frame_number
+                );
+            }
+            continue;
+        }
+        let t_ns = match args.stamp {
+            Stamp::Recording => ns(frame.time_s),
+            Stamp::Monotonic => monotonic_ns(),
+        };
+        let msg = MarkerFrame::from_points(frame.frame_number, t_ns, MarkerSource::Replay, &points)
+            .map_err(|e| format!("frame {}: {e}", frame.frame_number))?;
+        let reached = publisher
             .send_copy(msg)
             .map_err(|e| format!("publish frame {}: {e:?}", frame.frame_number))?;
+        published += 1;
+        if reached > 0 {
+            delivered += 1;
+        }
+        health.input(monotonic_ns());
     }
+    stop(&mut health);
     eprintln!(
-        "bilbo-mocap-replay: done after {:.3} s",
-        start.elapsed().as_secs_f64()
+        "bilbo-mocap-replay: done after {:.3} s; published={published} delivered={delivered} skipped={rejected} of {} frames",
+        start.elapsed().as_secs_f64(),
+        recording.frames.len()
     );
     Ok(())
 }

@@ -1,27 +1,31 @@
-//! bilbo-perception: subscribes to `<prefix>/v1/markers`, publishes `<prefix>/v1/bag_metrics`.
+//! bilbo-perception: subscribes to `<prefix>/v1/markers`, publishes `<prefix>/v1/bag_metrics`,
+//! answers `<prefix>/v1/settled` and publishes `<prefix>/v1/heartbeat/perception`.
 //!
 //! A thin shell around [`bilbo_perception::Perception`]: poll the marker subscriber, process
-//! every frame, publish the accepted ones, wait 1 ms on the node (which returns on SIGTERM or
-//! SIGINT, so the process ends cleanly and exits 0). Rejected frames are logged and counted.
+//! every frame, publish the accepted ones; answer every pending settled request from the ring of
+//! recent frames; send the heartbeat when due; wait 1 ms on the node (which returns on SIGTERM
+//! or SIGINT, so the process sends a last `stopping` heartbeat, ends cleanly and exits 0).
+//! Rejected frames are counted and logged (at most one line a second).
+
+mod shell;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use bilbo_perception::Perception;
-use bilbo_shm_types::domain::domain_config;
-use bilbo_shm_types::{ServiceNames, open, qos};
+use bilbo_perception::{Health, LogThrottle, Perception, SettledOutcome};
+use bilbo_shm_types::{ProcessKind, ServiceNames, open, qos};
 use clap::Parser;
-use iceoryx2::prelude::{NodeBuilder, ipc};
+use shell::{create_node, heartbeat_publisher, monotonic_ns};
 
-/// The perception process: marker frames in, bag metrics out.
+/// The perception process: marker frames in, bag metrics and settled metrics out.
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
     /// iceoryx2 domain prefix (`global.prefix`); iceoryx2's default domain when absent.
     #[arg(long)]
     domain: Option<String>,
-    /// Service-name prefix (`<prefix>/v1/markers`, `<prefix>/v1/bag_metrics`).
+    /// Service-name prefix (`<prefix>/v1/markers`, `<prefix>/v1/bag_metrics`, ...).
     #[arg(long, default_value = bilbo_shm_types::services::DEFAULT_PREFIX)]
     prefix: String,
     /// The bag (built-in A–E or a `[[bags]]` entry of the configuration).
@@ -56,32 +60,35 @@ fn run(args: &Args) -> Result<(), String> {
         Perception::new(bag, config.perception.metrics.clone()).map_err(|e| e.to_string())?;
 
     let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
-    let mut builder = NodeBuilder::new();
-    let domain;
-    if let Some(prefix) = &args.domain {
-        domain = domain_config(prefix).map_err(|e| e.to_string())?;
-        builder = builder.config(&domain);
-    }
-    let node = builder
-        .create::<ipc::Service>()
-        .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
-    // Publisher first: once a marker source sees our subscriber, the metrics service exists.
+    let node = create_node(args.domain.as_deref())?;
+    // Publishers and the server first: once a marker source sees our subscriber, the services
+    // we offer exist.
     let metrics_service = open::bag_metrics(&node, &names).map_err(|e| e.to_string())?;
     let publisher =
         open::publisher(&metrics_service, &qos::BAG_METRICS).map_err(|e| e.to_string())?;
+    let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Perception)?;
+    let settled_service = open::settled(&node, &names).map_err(|e| e.to_string())?;
+    let server = settled_service
+        .server_builder()
+        .create()
+        .map_err(|e| format!("settled server {}: {e:?}", names.settled().as_str()))?;
     let marker_service = open::markers(&node, &names).map_err(|e| e.to_string())?;
     let subscriber = marker_service
         .subscriber_builder()
         .create()
         .map_err(|e| format!("marker subscriber: {e:?}"))?;
     eprintln!(
-        "bilbo-perception: bag {} ({:?}), {} → {}",
+        "bilbo-perception: bag {} ({:?}), {} → {}; settled requests on {}",
         perception.bag().name,
         perception.config().mode,
         names.markers().as_str(),
-        names.bag_metrics().as_str()
+        names.bag_metrics().as_str(),
+        names.settled().as_str()
     );
 
+    let mut health = Health::new(ProcessKind::Perception, std::process::id(), monotonic_ns());
+    let mut rejections = LogThrottle::new(1_000_000_000);
+    let mut settled_answered = 0u64;
     loop {
         while let Some(sample) = subscriber
             .receive()
@@ -92,19 +99,52 @@ fn run(args: &Args) -> Result<(), String> {
                     publisher
                         .send_copy(msg)
                         .map_err(|e| format!("publish bag metrics: {e:?}"))?;
+                    health.input(monotonic_ns());
                 }
-                Err(rejection) => eprintln!("bilbo-perception: rejected: {rejection}"),
+                Err(rejection) => {
+                    if let Some(more) = rejections.allow(monotonic_ns()) {
+                        eprintln!(
+                            "bilbo-perception: rejected: {rejection} ({more} more rejections since the last report)"
+                        );
+                    }
+                }
             }
+        }
+        while let Some(request) = server
+            .receive()
+            .map_err(|e| format!("receive settled request: {e:?}"))?
+        {
+            let answer = perception.settled(request.payload());
+            if !matches!(answer.outcome, SettledOutcome::Ready { .. }) {
+                eprintln!(
+                    "bilbo-perception: settled request {}: {}",
+                    request.payload().request_id,
+                    answer.outcome
+                );
+            }
+            // A client that gave up before the answer only loses its own reply.
+            if let Err(e) = request.send_copy(answer.reply) {
+                eprintln!("bilbo-perception: settled reply not delivered: {e:?}");
+            }
+            settled_answered += 1;
+        }
+        if let Some(beat) = health.poll(monotonic_ns()) {
+            heartbeat
+                .send_copy(beat)
+                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
         }
         if node.wait(Duration::from_millis(1)).is_err() {
             break;
         }
     }
+    // Best effort: the process is leaving either way.
+    let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
     let r = perception.rejected();
     eprintln!(
-        "bilbo-perception: terminating; {} frames published, {} rejected ({r:?})",
+        "bilbo-perception: terminating; {} frames published, {} rejected ({r:?}), {} settled requests answered",
         perception.accepted(),
-        r.total()
+        r.total(),
+        settled_answered
     );
     Ok(())
 }

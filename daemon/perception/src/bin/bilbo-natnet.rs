@@ -1,0 +1,384 @@
+//! bilbo-natnet: the live OptiTrack Motive source. Connects to a NatNet server, receives its
+//! frames (unicast or multicast, as the server announces), publishes them as [`MarkerFrame`]s
+//! (source `natnet`) on `<prefix>/v1/markers`, and publishes `<prefix>/v1/heartbeat/mocap`.
+//!
+//! A thin shell around [`bilbo_mocap::NatNetStream`] (access control, decoding, marker
+//! selection, frame checks, frame numbering, time stamps — all pure and tested there):
+//!
+//! 1. NAT_CONNECT to `--server` (command port 1510 unless given) → SERVERINFO: the bitstream
+//!    version, the clock, unicast or multicast, data port and group. No answer, or a version
+//!    without a decoder layout → logged, retried every second; the process keeps running
+//!    (heartbeat `degraded` after a second without frames).
+//! 2. Unicast: frames arrive on the command socket, which sends NAT_KEEPALIVE every 250 ms
+//!    (as the NatNet SDK sample client does). Multicast: a data socket joins the group on
+//!    `--interface`.
+//! 3. Every datagram goes through the stream: frames from the server are published, everything
+//!    else is counted and dropped with its reason (one log line a second at most).
+//! 4. No datagram from the server for 2 s → reconnect (Motive restarted or stopped streaming).
+//! 5. SIGTERM/SIGINT → NAT_DISCONNECT (unicast), a last `stopping` heartbeat, a summary line
+//!    with every count, exit 0.
+
+mod shell;
+
+use std::io;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, SocketAddrV4};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use bilbo_mocap::{
+    DEFAULT_RESTART_GAP_FRAMES, Datagram, FrameLimits, MarkerSelection, NatNetStream,
+    NatNetStreamConfig,
+};
+use bilbo_perception::{Health, LogThrottle};
+use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
+use bilbo_shm_types::{
+    MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
+};
+use clap::{Parser, ValueEnum};
+use natnet::ServerInfo;
+use natnet::command;
+use natnet::net::{CommandClient, DataClient, MIN_DATA_BUFFER, RawCommandClient};
+use shell::{create_node, heartbeat_publisher, monotonic_ns};
+
+/// NatNet's default command port.
+const COMMAND_PORT: u16 = 1510;
+/// How long one NAT_CONNECT waits for SERVERINFO.
+const HANDSHAKE_TIMEOUT: Duration = Duration::from_millis(500);
+/// Pause between two connection attempts.
+const RETRY_NS: u64 = 1_000_000_000;
+/// Unicast keep-alive period (the NatNet SDK sample client's).
+const KEEPALIVE_NS: u64 = 250_000_000;
+/// No datagram from the server for this long → reconnect.
+const RECONNECT_AFTER_NS: u64 = 2_000_000_000;
+/// Longest blocking receive, so signals and heartbeats are served in time.
+const RECEIVE_TIMEOUT: Duration = Duration::from_millis(10);
+
+/// Which entries of the frame's labeled-marker list are published.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Markers {
+    /// Labeled and unlabeled (what BILBO's pipeline consumed).
+    All,
+    /// Only markers Motive assigned to a marker set or asset.
+    Labeled,
+    /// Only unlabeled markers.
+    Unlabeled,
+}
+
+/// Stream markers from OptiTrack Motive (NatNet) onto the marker service.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// The NatNet server (Motive): IPv4 address, optionally with its command port
+    /// (default 1510). Only datagrams from this address are accepted.
+    #[arg(long)]
+    server: String,
+    /// Local IPv4 interface for the command socket and the multicast join (0.0.0.0: the
+    /// operating system's choice).
+    #[arg(long, default_value = "0.0.0.0")]
+    interface: Ipv4Addr,
+    /// Which markers of each frame to publish.
+    #[arg(long, value_enum, default_value = "all")]
+    markers: Markers,
+    /// iceoryx2 domain prefix (`global.prefix`); iceoryx2's default domain when absent.
+    #[arg(long)]
+    domain: Option<String>,
+    /// Service-name prefix (`<prefix>/v1/markers`).
+    #[arg(long, default_value = bilbo_shm_types::services::DEFAULT_PREFIX)]
+    prefix: String,
+}
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("bilbo-natnet: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn parse_server(text: &str) -> Result<SocketAddrV4, String> {
+    if let Ok(addr) = text.parse::<SocketAddrV4>() {
+        return Ok(addr);
+    }
+    text.parse::<Ipv4Addr>()
+        .map(|ip| SocketAddrV4::new(ip, COMMAND_PORT))
+        .map_err(|_| {
+            format!("--server {text:?}: expected an IPv4 address, optionally with :port (e.g. 192.168.1.10 or 192.168.1.10:1510)")
+        })
+}
+
+/// Where the frames come from.
+enum Link {
+    /// The command socket that connected (unicast data comes back on it).
+    Unicast(RawCommandClient),
+    /// The joined multicast data socket.
+    Multicast(DataClient),
+}
+
+/// A live connection.
+struct Connection {
+    link: Link,
+    last_keepalive_ns: u64,
+    last_from_server_ns: u64,
+}
+
+impl Connection {
+    fn receive(&self, buf: &mut [u8]) -> io::Result<(usize, SocketAddr)> {
+        match &self.link {
+            Link::Unicast(c) => c.recv(buf),
+            Link::Multicast(d) => d.recv(buf),
+        }
+    }
+
+    fn keepalive(&mut self, now_ns: u64) -> io::Result<()> {
+        if let Link::Unicast(c) = &self.link
+            && now_ns.saturating_sub(self.last_keepalive_ns) >= KEEPALIVE_NS
+        {
+            c.send(&command::keepalive_datagram())?;
+            self.last_keepalive_ns = now_ns;
+        }
+        Ok(())
+    }
+
+    fn disconnect(&self) {
+        if let Link::Unicast(c) = &self.link {
+            let _ = c.send(&command::disconnect_datagram());
+        }
+    }
+}
+
+/// NAT_CONNECT → SERVERINFO, then the data link the server announced.
+fn connect(server: SocketAddrV4, interface: Ipv4Addr) -> Result<(ServerInfo, Link), String> {
+    let mut client = CommandClient::bind(interface, server)
+        .map_err(|e| format!("command socket on {interface}: {e}"))?;
+    let info = client
+        .connect_handshake(HANDSHAKE_TIMEOUT)
+        .map_err(|e| format!("NAT_CONNECT to {server}: {e}"))?;
+    let link = if info.connection.multicast {
+        let group = Ipv4Addr::from(info.connection.multicast_group);
+        let data = DataClient::bind_multicast(interface, group, info.connection.data_port)
+            .map_err(|e| {
+                format!(
+                    "join multicast {group}:{} on {interface}: {e}",
+                    info.connection.data_port
+                )
+            })?;
+        data.set_read_timeout(Some(RECEIVE_TIMEOUT))
+            .map_err(|e| e.to_string())?;
+        Link::Multicast(data)
+    } else {
+        let raw = client.into_raw();
+        raw.set_read_timeout(Some(RECEIVE_TIMEOUT))
+            .map_err(|e| e.to_string())?;
+        Link::Unicast(raw)
+    };
+    Ok((info, link))
+}
+
+fn stream_config(args: &Args, server: IpAddr, info: &ServerInfo) -> NatNetStreamConfig {
+    NatNetStreamConfig {
+        server,
+        version: info.protocol_version,
+        high_res_clock_frequency: info.high_res_clock_frequency,
+        markers: match args.markers {
+            Markers::All => MarkerSelection::All,
+            Markers::Labeled => MarkerSelection::Labeled,
+            Markers::Unlabeled => MarkerSelection::Unlabeled,
+        },
+        limits: FrameLimits {
+            max_markers: MAX_MARKERS,
+            max_abs_coordinate_m: MAX_ABS_MARKER_M,
+        },
+        restart_gap_frames: DEFAULT_RESTART_GAP_FRAMES,
+    }
+}
+
+fn describe(info: &ServerInfo) -> String {
+    let c = &info.connection;
+    let mode = if c.multicast {
+        format!(
+            "multicast {}:{}",
+            Ipv4Addr::from(c.multicast_group),
+            c.data_port
+        )
+    } else {
+        "unicast".to_owned()
+    };
+    format!(
+        "{} {} (NatNet {}), {mode}",
+        info.application_name, info.server_version, info.protocol_version
+    )
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let server = parse_server(&args.server)?;
+    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let node = create_node(args.domain.as_deref())?;
+    let service = open::markers(&node, &names).map_err(|e| e.to_string())?;
+    let publisher = open::publisher(&service, &qos::MARKERS).map_err(|e| e.to_string())?;
+    let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Mocap)?;
+    eprintln!(
+        "bilbo-natnet: server {server}, interface {}, markers {:?} → {}",
+        args.interface,
+        args.markers,
+        names.markers().as_str()
+    );
+
+    let mut health = Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns());
+    let mut connection: Option<Connection> = None;
+    let mut stream: Option<NatNetStream> = None;
+    let mut next_attempt_ns = 0u64;
+    let (mut connects, mut connect_failures, mut published) = (0u64, 0u64, 0u64);
+    let mut connect_log = LogThrottle::new(10_000_000_000);
+    let mut reject_log = LogThrottle::new(1_000_000_000);
+    let mut buf = vec![0u8; MIN_DATA_BUFFER];
+
+    while node.wait(Duration::ZERO).is_ok() {
+        let now = monotonic_ns();
+        if let Some(beat) = health.poll(now) {
+            heartbeat
+                .send_copy(beat)
+                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
+        }
+        let Some(conn) = connection.as_mut() else {
+            if now < next_attempt_ns {
+                let _ = node.wait(RECEIVE_TIMEOUT);
+                continue;
+            }
+            let attempt = connect(server, args.interface).and_then(|(info, link)| {
+                match stream.as_mut() {
+                    Some(s) => s
+                        .reconnected(info.protocol_version, info.high_res_clock_frequency)
+                        .map_err(|e| e.to_string())?,
+                    None => {
+                        stream = Some(
+                            NatNetStream::new(stream_config(args, IpAddr::V4(*server.ip()), &info))
+                                .map_err(|e| e.to_string())?,
+                        )
+                    }
+                }
+                Ok((info, link))
+            });
+            match attempt {
+                Ok((info, link)) => {
+                    connects += 1;
+                    eprintln!("bilbo-natnet: connected to {}", describe(&info));
+                    connection = Some(Connection {
+                        link,
+                        last_keepalive_ns: 0,
+                        last_from_server_ns: monotonic_ns(),
+                    });
+                }
+                Err(e) => {
+                    connect_failures += 1;
+                    next_attempt_ns = monotonic_ns() + RETRY_NS;
+                    if let Some(more) = connect_log.allow(now) {
+                        eprintln!(
+                            "bilbo-natnet: {e}; retrying every second ({more} more failures since the last report)"
+                        );
+                    }
+                }
+            }
+            continue;
+        };
+        let Some(stream) = stream.as_mut() else {
+            connection = None;
+            continue;
+        };
+        if let Err(e) = conn.keepalive(now) {
+            eprintln!("bilbo-natnet: keep-alive to {server}: {e}; reconnecting");
+            connection = None;
+            continue;
+        }
+        match conn.receive(&mut buf) {
+            Ok((len, from)) => {
+                let recv_ns = monotonic_ns();
+                let datagram = &buf[..len.min(buf.len())];
+                match stream.accept(datagram, from, recv_ns) {
+                    Ok(accepted) => {
+                        conn.last_from_server_ns = recv_ns;
+                        if let Datagram::Frame(f) = accepted {
+                            let msg = MarkerFrame::from_points(
+                                f.frame_number,
+                                f.t_ns,
+                                MarkerSource::NatNet,
+                                &f.points,
+                            )
+                            .map_err(|e| format!("frame {}: {e}", f.frame_number))?;
+                            publisher
+                                .send_copy(msg)
+                                .map_err(|e| format!("publish frame {}: {e:?}", f.frame_number))?;
+                            published += 1;
+                            health.input(recv_ns);
+                        }
+                    }
+                    Err(rejection) => {
+                        if from.ip() == IpAddr::V4(*server.ip()) {
+                            conn.last_from_server_ns = recv_ns;
+                        }
+                        if let Some(more) = reject_log.allow(recv_ns) {
+                            eprintln!(
+                                "bilbo-natnet: {rejection} ({more} more dropped since the last report)"
+                            );
+                        }
+                    }
+                }
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => {
+                eprintln!("bilbo-natnet: receive: {e}; reconnecting");
+                connection = None;
+                continue;
+            }
+        }
+        if monotonic_ns().saturating_sub(conn.last_from_server_ns) > RECONNECT_AFTER_NS {
+            eprintln!("bilbo-natnet: nothing from {server} for 2 s; reconnecting");
+            conn.disconnect();
+            connection = None;
+        }
+    }
+
+    if let Some(conn) = &connection {
+        conn.disconnect();
+    }
+    let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
+    let c = stream.as_ref().map(|s| *s.counts()).unwrap_or_default();
+    eprintln!(
+        "bilbo-natnet: terminating; published={published} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} connects={connects} connect_failures={connect_failures}",
+        c.frames,
+        c.other_messages,
+        c.foreign,
+        c.undecodable,
+        c.too_many_markers,
+        c.non_finite,
+        c.absurd_coordinate,
+        c.out_of_order,
+        c.restarts,
+        c.occluded_skipped
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn server_addresses() {
+        assert_eq!(
+            parse_server("10.0.0.5").unwrap(),
+            "10.0.0.5:1510".parse().unwrap()
+        );
+        assert_eq!(
+            parse_server("10.0.0.5:3000").unwrap(),
+            "10.0.0.5:3000".parse().unwrap()
+        );
+        assert!(parse_server("motive.local").is_err());
+        assert!(parse_server("::1").is_err());
+    }
+}
