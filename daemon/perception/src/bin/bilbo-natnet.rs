@@ -325,10 +325,13 @@ fn run(args: &Args) -> Result<(), String> {
                     }
                 }
             }
+            // Nothing within the receive timeout, or a signal (SIGTERM: the loop ends next turn).
             Err(e)
                 if matches!(
                     e.kind(),
-                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                    io::ErrorKind::WouldBlock
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::Interrupted
                 ) => {}
             Err(e) => {
                 eprintln!("bilbo-natnet: receive: {e}; reconnecting");
