@@ -20,7 +20,7 @@
 //! - [`gripper_distance_m`] / [`GripperFrames::distance_m`]: the distance between the two TCPs
 //!   along world x, from FK and the base frames of the configuration.
 //!
-//! Every result is verified with [`bilbo_trajectory::verify`] against each arm's own limits (the
+//! Every result is verified with [`bilbo_trajectory::verify()`] against each arm's own limits (the
 //! FR3 position-dependent velocity curves included) and its start; a refinement is also checked
 //! by FK of its last sample. A failure is a [`MoveError`] naming the arm, the joint and the
 //! number — never a trajectory that was not checked.
