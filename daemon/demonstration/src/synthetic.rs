@@ -1,27 +1,49 @@
-//! A synthetic two-hand fling, shaped like the BILBO demonstration (`10l_bag_flip.csv`), for the
-//! embedded default demo and for tests: a deterministic function of a few parameters.
+//! A synthetic two-hand fling, shaped like the BILBO demonstration (`10l_bag_flip.csv`): the
+//! embedded default demonstration of `bilboctl demo` and a test input, a deterministic function
+//! of a few parameters.
 //!
 //! It is written as Motive would record it (Y up, metres, 120 Hz, rigid bodies `left_hand` and
 //! `right_hand`, the hands near (2.3, 1.18, 2.39) m as in the real take, the person facing −z),
-//! so it goes through exactly the reader's output path and the same pipeline. The motion, as
-//! fractions of the duration (the real take: rest 0–2.2 s, fling 2.2–3.6 s, settle):
+//! so it goes through exactly the reader's output path and the same pipeline.
+//!
+//! # The motion
+//!
+//! The key poses are read off the real take after the pipeline (world frame, smoothed): the
+//! hands gather, swing forward *while rising*, are back near the start line at the top of the
+//! lift, turn the wrists over the top, then come down fast, below and behind the start, and
+//! settle there. As fractions of the duration (5 s by default; the real take's seconds):
 //!
 //! | phase | time | what the hands do |
 //! |---|---|---|
-//! | rest | 0–44 % | still, `hand_separation_m` apart (the bag's width) |
-//! | gather | 44–52 % | come 25 % closer, start to rise, wrists cock back |
-//! | lift | 52–60 % | up by `lift_height_m`, forward by 0.6 × `fling_amplitude_m` |
-//! | fling | 60–71 % | fast down (below the start) and back by 0.4 × amplitude, wrists flick forward by `wrist_rotation_deg` about the lateral axis |
-//! | return | 71–90 % | settle slightly low and behind the start, wrists back near neutral |
+//! | rest | 0–41 % (0–2.05 s) | still, `hand_separation_m` apart |
+//! | gather | 41–50 % | come to 66 % of their rest distance, wrists cock back a little |
+//! | swing up | 50–57 % | forward by 0.69 × `fling_amplitude_m` while rising to 46 % of `lift_height_m`, wrists cocked back 15 % of `wrist_rotation_deg`, then neutral |
+//! | top | 57–64 % | up to `lift_height_m` at 61 % (3.05 s) while coming back over the start line; the wrists turn over the top to `wrist_rotation_deg` at 64 % |
+//! | fling | 64–72 % | fast down to 15 % of the lift below the start and back by 0.31 × amplitude; wrists back to neutral; hands apart to 97 % |
+//! | settle | 72–90 % | slightly low and behind the start, 88 % apart |
 //! | rest | 90–100 % | still |
 //!
 //! Between the key poses each coordinate follows a quintic Hermite segment with Catmull-Rom
 //! velocities and zero acceleration at the keys (zero velocity at the rest keys), so the path is
 //! C² like a human motion, with no jumps in acceleration. A small rotation about the vertical
-//! (`off_axis_wobble_deg`, mirrored between the hands, following the lift) rides on the wrist
-//! flick, as a real wrist never turns about one axis only; the pipeline's rotation filter
-//! removes it. The real take's wrists turn by up to 130° (after smoothing) about an axis within
-//! 10° of the lateral one; the default flick is 120°.
+//! (`off_axis_wobble_deg`, mirrored between the hands, following the forward swing) rides on the wrist
+//! turn, as a real wrist never turns about one axis only; the pipeline's rotation filter
+//! removes it.
+//!
+//! # Why these numbers
+//!
+//! The defaults give the real take's size after the pipeline's smoothing (measured on
+//! `10l_bag_flip.csv`: lift 0.727 m, forward 0.287 m and back 0.131 m, wrists turned by up to
+//! 130°; the synthetic fling: 0.72 m, 0.27 m and 0.13 m, 129°), so that the embedded demo flings
+//! like the paper's demonstration. The earlier version of this fling put the hands 0.6 ×
+//! amplitude forward at the top of the lift with the wrists cocked back, a pose the real take
+//! never takes: its left arm's path IK failed (sample 338, a 0.12 rad elbow jump in one sample).
+//! Shaped like the real take, both arms' path IK passes with margin at full size (largest joint
+//! step 0.07 rad of the allowed 0.1; still below 0.08 with the lift, amplitude or wrist turn 15 %
+//! larger) and the Opt-DMP plan of both arms succeeds at the demonstration's duration; a test
+//! in `bilbo-surrogate` (`tests/calibration.rs`) plans it with the default configuration. The
+//! hands rest 0.36 m apart: bag A's width less the authors' 2 cm finger clearance
+//! (`gripper_distance_for_bag`), so the executed gripper distance is bag A's.
 
 use crate::error::DemonstrationError;
 use bilbo_mocap::{Pose, Provenance, RigidBodyRecording, RigidBodyTrack};
@@ -34,13 +56,15 @@ use serde::{Deserialize, Serialize};
 pub struct SyntheticFling {
     pub duration_s: f64,
     pub rate_hz: f64,
-    /// Height of the lift above the start (the real take: 0.76 m).
+    /// Height of the top of the lift above the start, before smoothing (the real take's, after
+    /// smoothing: 0.727 m).
     pub lift_height_m: f64,
-    /// Forward-back range of the fling (the real take: 0.33 m).
+    /// Forward-back range of the fling, before smoothing (the real take's, after smoothing:
+    /// 0.418 m, 0.287 forward and 0.131 back).
     pub fling_amplitude_m: f64,
-    /// Distance between the hands at rest: the bag's width (bag A, 0.38 m).
+    /// Distance between the hands at rest (the gripper distance the robots start at).
     pub hand_separation_m: f64,
-    /// Peak wrist flick about the lateral axis (the real take: ~130°).
+    /// Peak wrist turn about the lateral axis, before smoothing (the real take's: 130°).
     pub wrist_rotation_deg: f64,
     /// Peak rotation about the vertical riding on the flick (removed by the filter).
     pub off_axis_wobble_deg: f64,
@@ -52,9 +76,9 @@ impl Default for SyntheticFling {
             duration_s: 5.0,
             rate_hz: 120.0,
             lift_height_m: 0.75,
-            fling_amplitude_m: 0.35,
-            hand_separation_m: 0.38,
-            wrist_rotation_deg: 120.0,
+            fling_amplitude_m: 0.44,
+            hand_separation_m: 0.36,
+            wrist_rotation_deg: 135.0,
             off_axis_wobble_deg: 6.0,
         }
     }
@@ -62,17 +86,23 @@ impl Default for SyntheticFling {
 
 /// Key poses: (time fraction, up × lift, forward × amplitude, separation factor, wrist ×
 /// rotation, rest key).
-const KEYS: [(f64, f64, f64, f64, f64, bool); 9] = [
+const KEYS: [(f64, f64, f64, f64, f64, bool); 12] = [
     (0.00, 0.00, 0.00, 1.00, 0.00, true),
-    (0.44, 0.00, 0.00, 1.00, 0.00, true),
-    (0.52, 0.10, 0.15, 0.75, -0.15, false),
-    (0.60, 1.00, 0.60, 0.85, -0.35, false),
-    (0.66, 0.45, 0.10, 0.95, 0.60, false),
-    (0.71, -0.08, -0.40, 0.97, 1.00, false),
-    (0.80, -0.06, -0.25, 0.90, 0.35, false),
-    (0.90, -0.06, -0.25, 0.88, 0.10, true),
-    (1.00, -0.06, -0.25, 0.88, 0.10, true),
+    (0.41, 0.00, 0.00, 1.00, 0.00, true),
+    (0.50, -0.023, -0.01, 0.66, -0.07, false),
+    (0.54, 0.05, 0.34, 0.68, -0.15, false),
+    (0.57, 0.46, 0.69, 0.77, 0.00, false),
+    (0.61, 1.00, 0.18, 0.81, 0.67, false),
+    (0.64, 0.80, -0.055, 0.84, 1.00, false),
+    (0.68, 0.23, -0.105, 0.93, 0.59, false),
+    (0.72, -0.15, -0.31, 0.97, -0.05, false),
+    (0.79, -0.11, -0.20, 0.89, 0.00, false),
+    (0.90, -0.10, -0.18, 0.88, 0.00, true),
+    (1.00, -0.10, -0.18, 0.88, 0.00, true),
 ];
+
+/// The largest forward key (the wobble peaks there).
+const FORWARD_PEAK: f64 = 0.69;
 
 /// Where the real take's hands start (midpoint, Motive frame, m).
 const START_MIDPOINT: [f64; 3] = [2.289, 1.178, 2.389];
@@ -154,9 +184,10 @@ pub fn synthetic_fling(p: &SyntheticFling) -> Result<RigidBodyRecording, Demonst
         let back = -p.fling_amplitude_m * channel(1, u);
         let half = 0.5 * p.hand_separation_m * channel(2, u);
         let wrist = p.wrist_rotation_deg.to_radians() * channel(3, u);
-        // Driven by the lift, not the flick: in phase with the flick it would only tilt the
-        // main axis, not add rotation about another one.
-        let wobble = p.off_axis_wobble_deg.to_radians() * channel(0, u);
+        // Driven by the forward swing, not by the wrist turn or the lift (the wrist turns over
+        // the top of the lift): in phase with the turn it would only tilt the main axis, not add
+        // rotation about another one.
+        let wobble = p.off_axis_wobble_deg.to_radians() * channel(1, u) / FORWARD_PEAK;
         for (side, track) in [(-1.0, &mut left), (1.0, &mut right)] {
             let position = Vector3::new(
                 START_MIDPOINT[0] + side * half,
@@ -198,10 +229,16 @@ mod tests {
             assert!((channel(0, key.0) - key.1).abs() < 1e-12, "key {k}");
             assert!((channel(3, key.0) - key.4).abs() < 1e-12, "key {k}");
         }
-        for u in [0.0, 0.1, 0.3, 0.44, 0.9, 0.95, 1.0] {
+        for u in [0.0, 0.1, 0.3, 0.41, 0.9, 0.95, 1.0] {
             let d = (channel(0, u + 1e-6) - channel(0, u)).abs();
             assert!(d < 1e-9, "moving at rest u = {u}");
         }
+    }
+
+    #[test]
+    fn the_wobble_peaks_at_the_largest_forward_key() {
+        let largest = KEYS.iter().map(|k| k.2).fold(f64::MIN, f64::max);
+        assert_eq!(largest, FORWARD_PEAK);
     }
 
     #[test]

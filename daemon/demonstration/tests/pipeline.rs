@@ -117,10 +117,11 @@ fn the_synthetic_fling_goes_through_the_same_pipeline_and_looks_like_the_real_on
     // The 6° wobble about the vertical is what the filter removes.
     let removed = s.report.removed_rotation_peak_rad[0];
     assert!((removed - 6f64.to_radians()).abs() < 0.03, "{removed}");
-    // Hands gather to ~75 % of their rest distance, the maximum is the bag width.
-    assert!((s.report.max_hand_distance_m - 0.38).abs() < 1e-6);
+    // Hands gather to ~66 % of their rest distance (as in the real take); the maximum is the
+    // rest distance, bag A's gripper distance.
+    assert!((s.report.max_hand_distance_m - 0.36).abs() < 1e-6);
     let min_fraction = s.hand_distance_fraction.iter().copied().fold(1.0, f64::min);
-    assert!((min_fraction - 0.75).abs() < 0.02, "{min_fraction}");
+    assert!((min_fraction - 0.66).abs() < 0.02, "{min_fraction}");
 
     let Some(recording) = real("synthetic_vs_real") else {
         return;
@@ -294,8 +295,8 @@ fn bad_configurations_and_recordings_are_clear_errors() {
 #[test]
 fn bag_widths_set_the_gripper_distance() {
     let path = run(&synthetic_fling(&SyntheticFling::default()).unwrap());
-    // Bag E (0.53 m, perception.md): 0.51 m at the widest, 75 % of it when the hands gather.
+    // Bag E (0.53 m, perception.md): 0.51 m at the widest, 66 % of it when the hands gather.
     let d = path.gripper_distance_for_bag(0.53, 0.02).unwrap();
     assert!((d.iter().copied().fold(0.0, f64::max) - 0.51).abs() < 1e-12);
-    assert!((d.iter().copied().fold(1.0, f64::min) - 0.75 * 0.51).abs() < 0.02);
+    assert!((d.iter().copied().fold(1.0, f64::min) - 0.66 * 0.51).abs() < 0.02);
 }

@@ -142,9 +142,9 @@ pub fn default_params(bag: &str) -> Option<SurrogateParams> {
     let profile = paper_bag(bag)?;
     // (depth, s_c, s_o, s_e, rim rigidity, collapse)
     let (depth, s_c, s_o, s_e, rigidity, collapse) = match profile.name.as_ref() {
-        "A" => (0.34, 0.45, 0.55, 0.5, 0.1, 0.35),
-        "B" => (0.36, 0.55, 0.65, 0.6, 0.2, 0.25),
-        "C" => (0.40, 0.6, 0.75, 0.6, 0.8, 0.2),
+        "A" => (0.38, 0.45, 0.55, 0.5, 0.1, 0.35),
+        "B" => (0.36, 2.0, 0.65, 0.6, 0.2, 0.25),
+        "C" => (0.50, 0.5, 0.5, 0.5, 0.8, 0.2),
         "D" => (0.42, 0.75, 0.9, 0.8, 0.3, 0.25),
         "E" => (0.46, 0.8, 0.85, 0.8, 0.8, 0.2),
         _ => return None,
@@ -163,7 +163,7 @@ pub fn default_params(bag: &str) -> Option<SurrogateParams> {
         collapse,
         intensity: IntensityParams {
             reference_speed_m_s: 2.0,
-            reference_acceleration_m_s2: 15.0,
+            reference_acceleration_m_s2: 2.5,
             log_sigma: 0.2,
         },
         motion: MotionDetection {
