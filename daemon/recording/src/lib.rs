@@ -1,1 +1,45 @@
-//! (being written)
+//! Episode recordings: every episode to one MCAP file that stays readable when the process is
+//! killed (DESIGN.md non-negotiable 3), and the reports rendered from them.
+//!
+//! - [`Recorder`] writes a recording from the control's non-real-time recorder thread: the wire
+//!   types of bilbo-shm-types (setpoints, arm states, marker frames, bag metrics, episode
+//!   events) and this crate's own records ([`Decision`], [`Outcome`], [`Fault`],
+//!   [`PlanRecord`]), as JSON messages with JSON-schema schemas (Foxglove shows them), log
+//!   time = the message's CLOCK_MONOTONIC `t_ns`; the episode ([`EpisodeInfo`]) as metadata and
+//!   the configuration as a TOML attachment. Flush policy and compression: [`options`].
+//! - [`read_recording`] reads one back, also one without summary and footer (a killed writer):
+//!   truncation is a [`ReadWarning`], not an error ([`reader`]).
+//! - [`report::render`] turns recordings into the paper's figures and a markdown summary.
+//!
+//! | topic | record | rate |
+//! |---|---|---|
+//! | `/arm/left/setpoint`, `/arm/right/setpoint` | [`SetpointRecord`] | 1 kHz |
+//! | `/arm/left/state`, `/arm/right/state` | [`ArmStateRecord`] | 1 kHz |
+//! | `/markers` | [`MarkerFrameRecord`] | mocap rate |
+//! | `/bag_metrics` | [`BagMetricsRecord`] | mocap rate |
+//! | `/episode/events` | [`EpisodeEventRecord`] (wire events, decisions, outcome) | per event |
+//! | `/faults` | [`Fault`] | per fault |
+//! | `/trajectory` | [`PlanRecord`] | per accepted plan |
+//!
+//! Pure library: no threads, no clock (every time is a parameter), no IPC.
+
+pub(crate) mod codes;
+pub mod error;
+pub mod nullable;
+pub mod options;
+pub mod reader;
+pub mod recorder;
+pub mod records;
+pub mod report;
+pub mod topics;
+
+pub use error::{ReadError, RecordError};
+pub use options::{Compression, RecorderOptions};
+pub use reader::{ReadWarning, Recording, read_recording};
+pub use recorder::{CONFIG_ATTACHMENT, Recorder, RecorderStats};
+pub use records::{
+    ArmPeaks, ArmStateRecord, BagMetricsRecord, Decision, EpisodeEventRecord, EpisodeInfo, Fault,
+    MarkerFrameRecord, Observation, Outcome, OutcomeResult, PeakRatios, PlanRecord, SetpointRecord,
+    Targets,
+};
+pub use topics::Topic;
