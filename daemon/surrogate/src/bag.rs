@@ -108,6 +108,15 @@ const DYNAMICS_STREAM: u64 = 0;
 /// Stream of the per-frame draws.
 const FRAME_STREAM: u64 = 1;
 
+/// The episode's generator, seeded once, as its two streams.
+fn generators(seed: u64) -> (ChaCha8Rng, ChaCha8Rng) {
+    let mut dynamics = ChaCha8Rng::seed_from_u64(seed);
+    dynamics.set_stream(DYNAMICS_STREAM);
+    let mut frames = ChaCha8Rng::seed_from_u64(seed);
+    frames.set_stream(FRAME_STREAM);
+    (dynamics, frames)
+}
+
 impl SurrogateBag {
     /// A bag in `initial` state (with the seeded variation), its markers stuck on at seeded
     /// places. Errors if `params` do not validate.
@@ -117,10 +126,7 @@ impl SurrogateBag {
         seed: u64,
     ) -> Result<Self, SurrogateError> {
         params.validate()?;
-        let mut dynamics_rng = ChaCha8Rng::seed_from_u64(seed);
-        dynamics_rng.set_stream(DYNAMICS_STREAM);
-        let mut frame_rng = ChaCha8Rng::seed_from_u64(seed);
-        frame_rng.set_stream(FRAME_STREAM);
+        let (mut dynamics_rng, frame_rng) = generators(seed);
         let j = params.initial_jitter;
         let nominal = initial.nominal();
         let mut vary = |v: f64| {
@@ -136,6 +142,42 @@ impl SurrogateBag {
             openness: vary(nominal.openness),
             extension: vary(nominal.extension),
         };
+        Self::build(params, shape, dynamics_rng, frame_rng)
+    }
+
+    /// A bag in exactly `shape` (no seeded variation), e.g. to measure the markers of a given
+    /// state or to start an experiment from an open bag. Errors if `params` do not validate or
+    /// a state variable is not in [0, 1].
+    pub fn with_shape(
+        params: &SurrogateParams,
+        shape: Shape,
+        seed: u64,
+    ) -> Result<Self, SurrogateError> {
+        params.validate()?;
+        for (field, v) in [
+            ("crumple", shape.crumple),
+            ("openness", shape.openness),
+            ("extension", shape.extension),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(SurrogateError::invalid(
+                    &params.bag,
+                    field,
+                    v,
+                    "a state variable must be in [0, 1]",
+                ));
+            }
+        }
+        let (dynamics_rng, frame_rng) = generators(seed);
+        Self::build(params, shape, dynamics_rng, frame_rng)
+    }
+
+    fn build(
+        params: &SurrogateParams,
+        shape: Shape,
+        mut dynamics_rng: ChaCha8Rng,
+        frame_rng: ChaCha8Rng,
+    ) -> Result<Self, SurrogateError> {
         let layout = MarkerLayout::draw(&params.markers, &mut dynamics_rng);
         let intensity_factor = LogNormal::new(0.0, params.intensity.log_sigma).map_err(|e| {
             SurrogateError::invalid(

@@ -130,14 +130,20 @@ fn paper_bag(name: &str) -> Option<&'static bilbo_metrics::BagProfile> {
 /// Default surrogate parameters for the paper's bags "A".."E" (case-insensitive); `None` for
 /// any other name.
 ///
-/// What the numbers encode (qualitatively, from the paper's descriptions of the bags, not
-/// measured): A is the soft demonstration bag (its rim collapses most after a fling); B is a
-/// thin, slightly stiffer bag; C and E have drawstrings (rigid rims that keep their opening);
-/// D is a larger, stiffer bag. Bigger and stiffer bags need more intensity. The intensity
-/// reference `v_ref = 2.0 m/s`, `a_ref = 15 m/s²` is calibrated on the default synthetic
-/// demonstration planned with Opt-DMP (its rim peaks at about 2.1 m/s and 30 m/s², so
-/// `S ≈ 1.1`): see the crate documentation, "Calibration", for the figures and the test that
-/// keeps them.
+/// What the numbers encode, qualitatively, from the paper's account of its experiments (not
+/// measured on bags): A is the soft demonstration bag whose rim "would easily collapse" (rim
+/// rigidity 0.1, collapse 0.35); B is stiff and "needed relatively many repetitions … to
+/// uncrumple" (crumple stiffness 2.0); C has a drawstring and medium stiffness and was "the
+/// easiest bag to open … despite its significant depth" (rigid rim, low stiffnesses, 0.5 m
+/// deep); D is larger and stiffer; E is the largest, with a drawstring. Depths are set so that
+/// a fully open, extended bag measures about 1–1.3 times the demonstration's volume maximum.
+///
+/// The intensity references, `v_ref = 2.0 m/s` and `a_ref = 2.5 m/s²`, are calibrated on the
+/// default synthetic demonstration planned with the default configuration: the rim (the
+/// grippers' midpoint) peaks at 1.89 m/s and 13.3 m/s² under Opt-DMP (`S ≈ 0.89`), 0.74 m/s and
+/// 2.1 m/s² under tau-DMP (`S ≈ 0.11`), 0.72 m/s and 2.0 m/s² under TC-DMP (`S ≈ 0.10`), and
+/// 0.47 m/s and 0.8 m/s² when the Opt-DMP path runs 4x slower (`S ≈ 0.018`). See the crate
+/// documentation, "Calibration", for what that gives and the tests that keep it.
 pub fn default_params(bag: &str) -> Option<SurrogateParams> {
     let profile = paper_bag(bag)?;
     // (depth, s_c, s_o, s_e, rim rigidity, collapse)
@@ -170,7 +176,7 @@ pub fn default_params(bag: &str) -> Option<SurrogateParams> {
             start_speed_m_s: 0.02,
             stop_speed_m_s: 0.01,
             settle_s: 0.3,
-            fling_min_speed_m_s: 0.4,
+            fling_min_speed_m_s: 0.25,
             min_sample_gap_s: 5e-4,
             max_sample_gap_s: 0.1,
         },

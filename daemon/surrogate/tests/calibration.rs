@@ -1,9 +1,14 @@
 //! Property 6 of the surrogate (calibration), on real plans: the default synthetic
-//! demonstration, planned for both arms with the default configuration, executed (FK of the
-//! planned 1 kHz joint trajectories) into a hard-state bag A. Opt-DMP opens it in a few flings;
-//! the same Opt-DMP path 4x slower rarely does; tau-DMP and TC-DMP, which must slow the whole
-//! motion down to meet the limits, open it less often than Opt-DMP. This is a property built
-//! into the surrogate by its calibration, not evidence about real bags.
+//! demonstration (`bilboctl demo`'s), planned for both arms with the default configuration and
+//! executed (FK of the planned 1 kHz joint trajectories of both arms) into surrogate bags, in the
+//! paper's experiment 1 protocol (fling until area ≥ 60 % and volume ≥ 70 % of the bag's
+//! demonstration maxima, at most 10 flings, measured through `compute_metrics` on the markers).
+//!
+//! Opt-DMP opens a hard-state bag A in a few flings; the same Opt-DMP path executed 4x slower
+//! rarely does; tau-DMP and TC-DMP, which slow the whole motion down to meet the limits, do not
+//! open bag A. This is a property **built into the surrogate by its calibration** (the
+//! intensity references and the stiffnesses were chosen for it), not evidence about real bags.
+//! Run with `--nocapture` for the figures.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -14,7 +19,9 @@ use std::time::Instant;
 use bilbo_config::Method;
 use bilbo_demonstration::{SyntheticFling, synthetic_fling};
 use bilbo_metrics::BagProfile;
-use bilbo_surrogate::{InitialState, SurrogateBag, default_params, tcp_positions_world};
+use bilbo_surrogate::{
+    InitialState, SurrogateBag, default_params, gripper_distance_m, tcp_positions_world,
+};
 use common::{Grippers, feed, hold, measure, min_jerk};
 
 /// The executed TCP paths of the default demonstration's plans (1 kHz).
@@ -64,9 +71,10 @@ fn plans() -> &'static Plans {
     })
 }
 
-/// One dynamic-only episode (the paper's experiment 1): fling, settle 1.5 s, measure; if not
-/// open, go back to the start slowly (quasi-static) and fling again, at most `max_flings`.
-/// Returns the flings it took to open, or None.
+/// One dynamic-only episode (the paper's experiment 1): rest, fling, settle 1.5 s, measure
+/// (median of 12 single-frame metrics at 120 Hz); if not open, back to the start slowly (a 4 s
+/// minimum-jerk move, quasi-static) and fling again, at most `max_flings`. Returns the flings it
+/// took to open, if it opened, and the (area, volume) ratios after each fling.
 fn flings_to_open(
     bag_name: &str,
     initial: InitialState,
@@ -85,11 +93,9 @@ fn flings_to_open(
     for n in 1..=max_flings {
         t = feed(&mut bag, t + dt, fling, dt);
         t = hold(&mut bag, t, end, 1.5);
+        assert_eq!(bag.state().flings, n, "every execution is one fling");
         let (area, volume, _, t1) = measure(&mut bag, profile, t, 12);
         trace.push((area, volume));
-        if seed == 0 && n == 1 {
-            eprintln!("    first fling: {:?}", bag.state().last_fling);
-        }
         if area >= 0.6 && volume >= 0.7 {
             return (Some(n), trace);
         }
@@ -99,10 +105,19 @@ fn flings_to_open(
     (None, trace)
 }
 
+/// Over 20 seeds: how many episodes opened within 10 flings, and the flings each took.
 struct Outcome {
     opened: usize,
     flings: Vec<u32>,
 }
+
+impl Outcome {
+    fn within(&self, n: u32) -> usize {
+        self.flings.iter().filter(|&&f| f <= n).count()
+    }
+}
+
+const SEEDS: u64 = 20;
 
 fn over_seeds(
     bag: &str,
@@ -112,45 +127,137 @@ fn over_seeds(
     label: &str,
 ) -> Outcome {
     let mut flings = Vec::new();
-    let mut opened = 0;
-    for seed in 0..20 {
+    let mut last = Vec::new();
+    for seed in 0..SEEDS {
         let (n, trace) = flings_to_open(bag, initial, seed, fling, dt, 10);
-        if seed < 2 {
-            eprintln!(
-                "  {label} seed {seed}: {:?}",
-                trace
-                    .iter()
-                    .map(|(a, v)| format!("{a:.2}/{v:.2}"))
-                    .collect::<Vec<_>>()
-            );
-        }
         if let Some(n) = n {
-            opened += 1;
             flings.push(n);
         }
+        last.push(*trace.last().unwrap());
     }
-    flings.sort();
+    flings.sort_unstable();
+    let mean = |f: fn(&(f64, f64)) -> f64| last.iter().map(f).sum::<f64>() / last.len() as f64;
     eprintln!(
-        "{label} bag {bag} {initial:?}: opened {opened}/20 within 10 flings, flings {flings:?}"
+        "{label:>8} | bag {bag} {initial:?} | opened {}/{SEEDS} within 10 flings | flings {flings:?} \
+         | mean final area {:.2}, volume {:.2}",
+        flings.len(),
+        mean(|x| x.0),
+        mean(|x| x.1),
     );
-    Outcome { opened, flings }
+    Outcome {
+        opened: flings.len(),
+        flings,
+    }
+}
+
+/// The rim's peak speed (m/s) and acceleration (m/s²) of an executed path, as the bag sees it.
+fn rim_peaks(path: &[Grippers], dt: f64) -> (f64, f64) {
+    let params = default_params("A").unwrap();
+    let mut bag = SurrogateBag::new(&params, InitialState::Hard, 0).unwrap();
+    let t = hold(&mut bag, 0.0, path[0], 0.5);
+    let t = feed(&mut bag, t + dt, path, dt);
+    hold(&mut bag, t, *path.last().unwrap(), 1.0);
+    let f = bag.state().last_fling.expect("a fling");
+    eprintln!(
+        "rim peaks: {:.2} m/s, {:.1} m/s², raw intensity {:.3}",
+        f.motion.peak_speed_m_s, f.motion.peak_acceleration_m_s2, f.raw_intensity
+    );
+    (f.motion.peak_speed_m_s, f.motion.peak_acceleration_m_s2)
 }
 
 #[test]
-fn calibration_figures() {
+fn the_default_synthetic_demonstration_plans_for_both_arms() {
+    // plans() fails the test if the path IK or a method fails for either arm.
+    let p = plans();
+    // Opt-DMP keeps the demonstration's 5 s; the tau-scaling methods must slow down.
+    assert_eq!(p.opt.len(), 5001);
+    assert!(p.tau.len() > 2 * p.opt.len() && p.tc.len() > p.opt.len());
+    // The grippers start at bag A's gripper distance (0.36 m) and end near the demonstration's
+    // 88 % of it. In between, the constrained DMPs distort the path (Opt-DMP by centimetres:
+    // it keeps the joints' timing, not the Cartesian path); beyond the bag's range the surrogate
+    // holds the rim at the range's end and flags it.
+    for (name, path) in [("opt", &p.opt), ("tau", &p.tau), ("tc", &p.tc)] {
+        let d: Vec<f64> = path
+            .iter()
+            .map(|(l, r)| gripper_distance_m(*l, *r))
+            .collect();
+        let (min, max) = (
+            d.iter().copied().fold(1.0, f64::min),
+            d.iter().copied().fold(0.0, f64::max),
+        );
+        let (first, last) = (d[0], d[d.len() - 1]);
+        eprintln!(
+            "{name}: gripper distance {first:.4} → {last:.4} m, {min:.4}..{max:.4} m on the way"
+        );
+        assert!((first - 0.36).abs() < 1e-3, "{name}: {first}");
+        assert!((last - 0.88 * 0.36).abs() < 0.01, "{name}: {last}");
+    }
+    let (v_opt, a_opt) = rim_peaks(&p.opt, 1e-3);
+    let (v_slow, a_slow) = rim_peaks(&p.opt, 4e-3);
+    let (v_tau, _) = rim_peaks(&p.tau, 1e-3);
+    let (v_tc, _) = rim_peaks(&p.tc, 1e-3);
+    // The executed 4x slower path: a quarter of the speed, a sixteenth of the acceleration.
+    assert!((v_slow / v_opt - 0.25).abs() < 0.01 && (a_slow / a_opt - 1.0 / 16.0).abs() < 0.01);
+    assert!(v_opt > 2.0 * v_tau && v_opt > 2.0 * v_tc);
+}
+
+#[test]
+fn a_hard_bag_a_opens_in_a_few_opt_dmp_flings_and_rarely_when_4x_slower() {
     let p = plans();
     let opt = over_seeds("A", InitialState::Hard, &p.opt, 1e-3, "opt");
     let slow = over_seeds("A", InitialState::Hard, &p.opt, 4e-3, "opt x4");
+    // "A few": the paper's Opt-DMP needed 2–6 actions.
+    assert_eq!(opt.opened, SEEDS as usize);
+    assert!(opt.within(6) >= 18, "{:?}", opt.flings);
+    assert!(slow.opened <= 2, "{:?}", slow.flings);
+}
+
+#[test]
+fn the_tau_scaling_methods_do_not_open_a_hard_bag_a() {
+    let p = plans();
+    let opt = over_seeds("A", InitialState::Hard, &p.opt, 1e-3, "opt");
     let tau = over_seeds("A", InitialState::Hard, &p.tau, 1e-3, "tau");
     let tc = over_seeds("A", InitialState::Hard, &p.tc, 1e-3, "tc");
-    for bag in ["D", "E"] {
-        over_seeds(bag, InitialState::Hard, &p.opt, 1e-3, "opt");
-    }
+    assert!(
+        tau.opened <= 2 && tc.opened <= 2,
+        "{:?} {:?}",
+        tau.flings,
+        tc.flings
+    );
+    assert!(tau.opened < opt.opened && tc.opened < opt.opened);
+}
+
+/// The rest of the paper's experiment 1 pattern, built in by the per-bag stiffnesses: Opt-DMP
+/// opens bags B and C from both states; tau-DMP opens only bag C from the easy state (the
+/// drawstring rim keeps what each weak fling gains); stiff bag B needs more flings from the
+/// hard state than bag A; bags D and E (BILBO's experiment) open with Opt-DMP too.
+#[test]
+fn the_paper_s_experiment_1_pattern_on_the_other_bags() {
+    let p = plans();
+    let a = over_seeds("A", InitialState::Hard, &p.opt, 1e-3, "opt");
     for bag in ["B", "C"] {
-        for init in [InitialState::Easy, InitialState::Hard] {
-            over_seeds(bag, init, &p.opt, 1e-3, "opt");
-            over_seeds(bag, init, &p.tau, 1e-3, "tau");
+        for initial in [InitialState::Easy, InitialState::Hard] {
+            let opt = over_seeds(bag, initial, &p.opt, 1e-3, "opt");
+            assert_eq!(opt.opened, SEEDS as usize, "opt {bag} {initial:?}");
+            let tau = over_seeds(bag, initial, &p.tau, 1e-3, "tau");
+            if (bag, initial) == ("C", InitialState::Easy) {
+                assert!(tau.opened >= 15, "tau C easy: {:?}", tau.flings);
+            } else {
+                assert!(tau.opened <= 5, "tau {bag} {initial:?}: {:?}", tau.flings);
+            }
+            if (bag, initial) == ("B", InitialState::Hard) {
+                let median = |o: &Outcome| o.flings[o.flings.len() / 2];
+                assert!(
+                    median(&opt) > median(&a),
+                    "{:?} vs {:?}",
+                    opt.flings,
+                    a.flings
+                );
+            }
         }
     }
-    let _ = (opt.opened, slow.opened, tau.opened, tc.opened, opt.flings);
+    for bag in ["D", "E"] {
+        let opt = over_seeds(bag, InitialState::Hard, &p.opt, 1e-3, "opt");
+        assert_eq!(opt.opened, SEEDS as usize, "opt {bag}");
+    }
 }
