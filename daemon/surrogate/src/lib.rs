@@ -44,6 +44,24 @@
 //!
 //! (written with the measured figures: see `tests/calibration.rs`)
 //!
+//! # Use
+//!
+//! ```
+//! use bilbo_surrogate::{InitialState, SurrogateBag, default_params};
+//!
+//! let params = default_params("A").expect("a paper bag");
+//! let mut bag = SurrogateBag::new(&params, InitialState::Hard, 42).expect("valid params");
+//! // Each 1 ms: the TCPs the simulated arms executed (world frame, Z up), e.g. from
+//! // `tcp_positions_world(q_left, q_right, &frames)`.
+//! bag.observe_grippers(0.0, [-0.18, 0.05, 0.4], [0.18, 0.05, 0.4]);
+//! // At the mocap rate: a frame in the mocap frame (Y up) for the perception process.
+//! let mut frame = Vec::new();
+//! let n = bag.markers(1.0 / 120.0, &mut frame);
+//! assert_eq!(n, frame.len());
+//! let state = bag.state(); // simulated: a surrogate's state, not a measurement
+//! assert!(state.crumple > 0.8 && state.flings == 0);
+//! ```
+//!
 //! Pure library: no IPC, no threads, no clocks; time is a parameter of every call.
 
 mod bag;

@@ -261,3 +261,19 @@ fn the_paper_s_experiment_1_pattern_on_the_other_bags() {
         assert_eq!(opt.opened, SEEDS as usize, "opt {bag}");
     }
 }
+
+/// The bag reads the same gripper distance as the planner's refinement moves and the control
+/// (`bilbo_planner::moves::gripper_distance_m`) for the same joint positions.
+#[test]
+fn the_gripper_distance_agrees_with_the_planner_s() {
+    let config = bilbo_config::defaults().unwrap();
+    let frames = config.demonstration.frames.resolve().unwrap();
+    let ready = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let bent = [0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.5];
+    for (ql, qr) in [(ready, ready), (ready, bent), (bent, ready)] {
+        let (l, r) = tcp_positions_world(&ql, &qr, &frames);
+        let ours = gripper_distance_m(l, r);
+        let planner = bilbo_planner::moves::gripper_distance_m(&ql, &qr, &config).unwrap();
+        assert!((ours - planner).abs() < 1e-12, "{ours} vs {planner}");
+    }
+}
