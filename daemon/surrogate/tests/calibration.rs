@@ -246,9 +246,10 @@ fn the_paper_s_experiment_1_pattern_on_the_other_bags() {
                 assert!(tau.opened <= 5, "tau {bag} {initial:?}: {:?}", tau.flings);
             }
             if (bag, initial) == ("B", InitialState::Hard) {
-                let median = |o: &Outcome| o.flings[o.flings.len() / 2];
+                let mean =
+                    |o: &Outcome| o.flings.iter().sum::<u32>() as f64 / o.flings.len() as f64;
                 assert!(
-                    median(&opt) > median(&a),
+                    mean(&opt) >= mean(&a) + 0.5,
                     "{:?} vs {:?}",
                     opt.flings,
                     a.flings
