@@ -48,24 +48,43 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "control.cpu",
         "a CPU number >= 0 or -1 (not pinned) per arm",
     )?;
-    check(k.deadline_budget_us > 0, "control.deadline_budget_us", "> 0")?;
+    check(
+        k.deadline_budget_us > 0,
+        "control.deadline_budget_us",
+        "> 0",
+    )?;
     check(
         (2..=10_000).contains(&k.max_arm_state_age_ms),
         "control.max_arm_state_age_ms",
         "2..=10000 ms",
     )?;
-    check(k.max_planner_age_ms > 0, "control.max_planner_age_ms", "> 0")?;
-    check(k.max_perception_age_ms > 0, "control.max_perception_age_ms", "> 0")?;
+    check(
+        k.max_planner_age_ms > 0,
+        "control.max_planner_age_ms",
+        "> 0",
+    )?;
+    check(
+        k.max_perception_age_ms > 0,
+        "control.max_perception_age_ms",
+        "> 0",
+    )?;
     check(
         (1..=10_000).contains(&k.start_delay_ms),
         "control.start_delay_ms",
         "1..=10000 ms",
     )?;
     for (v, key) in [
-        (k.stop_acceleration_fraction, "control.stop_acceleration_fraction"),
+        (
+            k.stop_acceleration_fraction,
+            "control.stop_acceleration_fraction",
+        ),
         (k.stop_jerk_fraction, "control.stop_jerk_fraction"),
     ] {
-        check(v.is_finite() && v > 0.0 && v <= 1.0, key, "a fraction in (0, 1]")?;
+        check(
+            v.is_finite() && v > 0.0 && v <= 1.0,
+            key,
+            "a fraction in (0, 1]",
+        )?;
     }
     for (arm, a) in [("left", &c.arms.left), ("right", &c.arms.right)] {
         check(

@@ -22,6 +22,9 @@ fn setpoint(seq: u64) -> JointSetpoint {
         q: [0.1, -0.5, 0.2, -2.0, 0.3, 1.6, 0.7],
         dq: [0.01; 7],
         ddq: [0.1; 7],
+        q_history: [[0.0; 7]; 32],
+        plan_history: [0; 32],
+        sample_history: [0; 32],
     }
 }
 

@@ -381,7 +381,12 @@ impl EpisodeEvent {
         validate::int(Field::new(TY, "seq"), self.seq, 1, u64::MAX)?;
         // A fault can happen outside any episode (episode id 0); everything else belongs to one.
         let min_id = u64::from(kind != EventKind::Fault);
-        validate::int(Field::new(TY, "episode_id"), self.episode_id, min_id, u64::MAX)?;
+        validate::int(
+            Field::new(TY, "episode_id"),
+            self.episode_id,
+            min_id,
+            u64::MAX,
+        )?;
         self.text.validate(Field::new(TY, "text"))?;
         if has_metrics {
             self.metrics

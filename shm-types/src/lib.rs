@@ -30,7 +30,7 @@
 //! | service under `<prefix>/v1/` | pattern | payload | bytes | writer → readers |
 //! |---|---|---|---|---|
 //! | `trajectory` | pub/sub slice | [`BimanualSample`]`[]` + [`TrajectoryHeader`] | 224 / sample + 152 | planner → control |
-//! | `arm/<arm>/setpoint` | blackboard | [`JointSetpoint`] | 200 | control → arm |
+//! | `arm/<arm>/setpoint` | blackboard | [`JointSetpoint`] | 2 376 | control → arm |
 //! | `arm/<arm>/state` | blackboard | [`ArmState`] | 208 | arm → control |
 //! | `plan` | request-response | [`PlanRequest`] → [`PlanReply`] | 176 → 288 | control, bilboctl → planner |
 //! | `episode` | request-response | [`EpisodeCommand`] → [`EpisodeReply`] | 56 → 288 | bilboctl → control |

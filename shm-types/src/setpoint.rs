@@ -44,11 +44,42 @@ pub struct JointSetpoint {
     pub dq: Joints,
     /// Commanded accelerations (rad/s²).
     pub ddq: Joints,
+    /// The positions of the [`SETPOINT_HISTORY`] setpoints before this one (`seq − 1` first;
+    /// before the first setpoint, the first one's). A blackboard holds only the newest value, so
+    /// a reader that missed up to [`SETPOINT_HISTORY`] updates (realtime.md §9: a few per
+    /// thousand on a shared VM, streaks of tens) rebuilds them exactly instead of losing them.
+    pub q_history: [Joints; SETPOINT_HISTORY],
+    /// Their `plan_id`s.
+    pub plan_history: [u64; SETPOINT_HISTORY],
+    /// Their `sample`s.
+    pub sample_history: [u32; SETPOINT_HISTORY],
 }
 
-const _: () = assert!(size_of::<JointSetpoint>() == 4 + 4 + 8 + 8 + 8 + 3 * 56);
+/// How many earlier setpoints each [`JointSetpoint`] repeats.
+pub const SETPOINT_HISTORY: usize = 32;
+
+const _: () = assert!(
+    size_of::<JointSetpoint>() == 4 + 4 + 8 + 8 + 8 + 3 * 56 + SETPOINT_HISTORY * (56 + 8 + 4)
+);
 
 impl JointSetpoint {
+    /// The setpoint `back` updates before this one (1 ..= [`SETPOINT_HISTORY`]) as this
+    /// message remembers it: its seq, plan, sample and position (its `dq`/`ddq` are not
+    /// repeated; a reader recomputes them by backward difference). `None` beyond the history
+    /// or before seq 1.
+    pub fn earlier(&self, back: usize) -> Option<(u64, u64, u32, Joints)> {
+        if back == 0 || back > SETPOINT_HISTORY || self.seq <= back as u64 {
+            return None;
+        }
+        let i = back - 1;
+        Some((
+            self.seq - back as u64,
+            self.plan_history[i],
+            self.sample_history[i],
+            self.q_history[i],
+        ))
+    }
+
     /// The value a setpoint blackboard is created with: "no setpoint written yet".
     pub const UNSET: JointSetpoint = JointSetpoint {
         version: WIRE_VERSION,
@@ -59,6 +90,9 @@ impl JointSetpoint {
         q: [0.0; 7],
         dq: [0.0; 7],
         ddq: [0.0; 7],
+        q_history: [[0.0; 7]; SETPOINT_HISTORY],
+        plan_history: [0; SETPOINT_HISTORY],
+        sample_history: [0; SETPOINT_HISTORY],
     };
 
     /// True for the [`JointSetpoint::UNSET`] placeholder (check after [`JointSetpoint::validate`]).
@@ -93,6 +127,25 @@ impl JointSetpoint {
                 at: Field::new(TY, "sample"),
                 reason: "a setpoint that is not on a plan (plan_id 0) must have sample 0",
             });
+        }
+        for i in 0..SETPOINT_HISTORY {
+            validate::joints(
+                Field::new(TY, "q_history").at(i),
+                &self.q_history[i],
+                MAX_ABS_Q,
+            )?;
+            validate::int(
+                Field::new(TY, "sample_history").at(i),
+                u64::from(self.sample_history[i]),
+                0,
+                MAX_TRAJECTORY_SAMPLES as u64 - 1,
+            )?;
+            if self.plan_history[i] == 0 && self.sample_history[i] != 0 {
+                return Err(WireError::Inconsistent {
+                    at: Field::new(TY, "sample_history").at(i),
+                    reason: "a setpoint that is not on a plan (plan_id 0) must have sample 0",
+                });
+            }
         }
         Ok(())
     }

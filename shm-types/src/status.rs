@@ -71,6 +71,8 @@ pub struct ArmLoopStatus {
     pub stops: u64,
     /// The trajectory being streamed (0: none).
     pub plan_id: u64,
+    /// The last trajectory streamed to its end (0: none yet).
+    pub finished_plan_id: u64,
     /// Index of the last emitted sample of `plan_id`.
     pub sample: u32,
     /// Samples of `plan_id`.
@@ -83,7 +85,7 @@ pub struct ArmLoopStatus {
     pub compute_time: LatencySummary,
 }
 
-const _: () = assert!(size_of::<ArmLoopStatus>() == 8 + 6 * 8 + 8 + 3 * 40);
+const _: () = assert!(size_of::<ArmLoopStatus>() == 8 + 7 * 8 + 8 + 3 * 40);
 
 /// bilbo-control's report.
 #[repr(C)]

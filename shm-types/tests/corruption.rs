@@ -290,7 +290,7 @@ fn corrupted_episode_messages_and_heartbeats_are_rejected() {
     let pipe = Pipe::<EpisodeCommand>::new(&d, "c/command");
     cases!(pipe, samples::episode_start(), EpisodeCommand::validate;
         |v| v.version = 2 => "version", WireError::Version { .. },
-        |v| v.command = 4 => "command", WireError::UnknownCode { .. },
+        |v| v.command = 9 => "command", WireError::UnknownCode { .. },
         |v| v.state = 0 => "state", WireError::UnknownCode { .. },
         |v| v.mode = 7 => "mode", WireError::UnknownCode { .. },
         |v| v.method = MethodCode::Linear.code() => "method", WireError::Inconsistent { .. },

@@ -30,7 +30,7 @@ prop_compose! {
     fn any_setpoint()(version in prop_oneof![Just(1u32), any::<u32>()], sample in prop_oneof![0u32..3, any::<u32>()],
         seq in prop_oneof![0u64..3, any::<u64>()], t_ns in any::<u64>(), plan_id in prop_oneof![0u64..2, any::<u64>()],
         q in joints(any_f64()), dq in joints(any_f64()), ddq in joints(any_f64())) -> JointSetpoint {
-        JointSetpoint { version, sample, seq, t_ns, plan_id, q, dq, ddq }
+        JointSetpoint { version, sample, seq, t_ns, plan_id, q, dq, ddq, q_history: [q; 32], plan_history: [plan_id; 32], sample_history: [sample; 32] }
     }
 }
 
@@ -66,7 +66,7 @@ proptest! {
     #[test]
     fn well_formed_setpoints_are_accepted(seq in 1u64.., plan_id in 1u64.., sample in 0u32..30_000,
         q in joints(-MAX_ABS_Q..MAX_ABS_Q), dq in joints(-10.0..10.0f64), ddq in joints(-100.0..100.0f64)) {
-        let sp = JointSetpoint { version: WIRE_VERSION, sample, seq, t_ns: 0, plan_id, q, dq, ddq };
+        let sp = JointSetpoint { version: WIRE_VERSION, sample, seq, t_ns: 0, plan_id, q, dq, ddq, q_history: [q; 32], plan_history: [plan_id; 32], sample_history: [sample; 32] };
         prop_assert_eq!(sp.validate(), Ok(()));
     }
 

@@ -47,6 +47,8 @@ pub struct JitterStats {
     pub consumed: u64,
     /// Ticks of a running stream whose setpoint was not there.
     pub missed: u64,
+    /// Times a stream that fell behind by more than the depth was re-pinned.
+    pub resyncs: u64,
 }
 
 /// Where the stream is pinned to the arm's ticks: `seq` is due at `tick`.
@@ -69,8 +71,13 @@ pub struct JitterBuffer {
     newest: Option<u64>,
     /// Stored and not yet consumed.
     len: usize,
+    /// Late setpoints in a row.
+    late_streak: u32,
     stats: JitterStats,
 }
+
+/// Late setpoints in a row (with the buffer empty) after which the stream is re-pinned.
+pub const RESYNC_AFTER: u32 = 3;
 
 impl JitterBuffer {
     /// A buffer of `capacity` setpoints that delays the stream by `depth` ticks
@@ -86,6 +93,7 @@ impl JitterBuffer {
             next_due: None,
             newest: None,
             len: 0,
+            late_streak: 0,
             stats: JitterStats::default(),
         })
     }
@@ -125,20 +133,40 @@ impl JitterBuffer {
                 self.len += 1;
                 self.newest = Some(sp.seq);
                 self.stats.accepted += 1;
+                self.late_streak = 0;
             }
             PushOutcome::Duplicate => self.stats.duplicates += 1,
             PushOutcome::OutOfOrder => self.stats.out_of_order += 1,
-            PushOutcome::Late => self.stats.late += 1,
+            PushOutcome::Late => {
+                self.stats.late += 1;
+                self.late_streak += 1;
+            }
             PushOutcome::Overflow => self.stats.overflow += 1,
         }
         outcome
     }
 
-    fn classify(&self, seq: u64) -> PushOutcome {
+    fn classify(&mut self, seq: u64) -> PushOutcome {
         if self.newest == Some(seq) {
             return PushOutcome::Duplicate;
         }
         let cap = self.slots.len() as u64;
+        // The stream fell behind the arm's ticks by more than the depth (the writer lost whole
+        // periods; it sends every sample, only later) and the buffer ran dry: the next setpoint
+        // in sequence re-pins the stream `depth` ticks ahead instead of being dropped, so the
+        // sequence stays complete and in order. The ticks it ran dry were extrapolated, as FCI
+        // does (and counted as missed).
+        // One late setpoint is jitter (dropped, the next one is on time); `RESYNC_AFTER` late
+        // ones in a row with nothing stored is a stream that fell behind for good.
+        if self.len == 0
+            && self.late_streak >= RESYNC_AFTER
+            && self.next_due.is_some_and(|due| seq < due)
+        {
+            self.late_streak = 0;
+            self.anchor = None;
+            self.next_due = None;
+            self.stats.resyncs += 1;
+        }
         match self.next_due {
             Some(due) if seq < due => return PushOutcome::Late,
             Some(due) if seq - due >= cap => return PushOutcome::Overflow,
@@ -285,6 +313,33 @@ mod tests {
         assert_eq!(b.pop_for_tick(6).map(|s| s.seq), Some(4));
         let s = b.stats();
         assert_eq!((s.missed, s.late, s.consumed), (1, 1, 4));
+    }
+
+    #[test]
+    fn a_stream_that_fell_behind_for_good_is_re_pinned_complete_and_in_order() {
+        let mut b = JitterBuffer::new(8, 2).unwrap();
+        b.push(sp(0));
+        assert!(b.pop_for_tick(0).is_none());
+        assert!(b.pop_for_tick(1).is_none());
+        assert_eq!(b.pop_for_tick(2).map(|s| s.seq), Some(0));
+        // The writer loses 6 periods: ticks 3..=8 find nothing.
+        for t in 3..=8 {
+            assert!(b.pop_for_tick(t).is_none());
+        }
+        // Then it sends every sample, one per tick, 6 ticks behind: three are late, the fourth
+        // re-pins the stream `depth` ticks ahead.
+        let mut got = Vec::new();
+        for (k, t) in (9..30).enumerate() {
+            b.push(sp(1 + k as u64));
+            if let Some(s) = b.pop_for_tick(t) {
+                got.push(s.seq);
+            }
+        }
+        assert_eq!(b.stats().resyncs, 1);
+        assert_eq!(b.stats().late, u64::from(RESYNC_AFTER));
+        // After the re-pin everything arrives, in order, with no gap.
+        assert!(got.windows(2).all(|w| w[1] == w[0] + 1), "{got:?}");
+        assert_eq!(got.first(), Some(&(1 + u64::from(RESYNC_AFTER))));
     }
 
     #[test]

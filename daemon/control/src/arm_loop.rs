@@ -13,10 +13,9 @@
 
 use std::sync::atomic::Ordering;
 
-use bilbo_control_core::{
-    ArmStreamer, Clock, LoopStats, Mode, Schedule, Wake, wait_for_next_tick,
-};
-use bilbo_shm_types::{Arm, ArmState, JointSetpoint, LoopMode, WIRE_VERSION};
+use bilbo_control_core::{ArmStreamer, Clock, LoopStats, Mode, Schedule, Wake, wait_for_next_tick};
+use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
+use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
 
 use crate::handoff::{ArmShared, Commanded, PlanBuffer, RtCommand, RtEvent, Shared, TickRecord};
 
@@ -44,7 +43,13 @@ pub struct ArmLoop<'a, C: Clock, O: SetpointSink, I: StateSource> {
     streamer: ArmStreamer<'a>,
     plan: Option<PlanBuffer>,
     plan_id: u64,
+    start_tick: u64,
     emitted: u64,
+    history: (
+        [Joints; SETPOINT_HISTORY],
+        [u64; SETPOINT_HISTORY],
+        [u32; SETPOINT_HISTORY],
+    ),
     last_state_seq: u64,
     out: O,
     input: I,
@@ -63,6 +68,7 @@ impl<C: Clock, O: SetpointSink, I: StateSource> std::fmt::Debug for ArmLoop<'_, 
 
 impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
     /// A loop for `arm` on `schedule` (shared start with the other arm).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         arm: Arm,
         clock: &'a C,
@@ -81,7 +87,13 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             streamer,
             plan: None,
             plan_id: 0,
+            start_tick: 0,
             emitted: 0,
+            history: (
+                [[0.0; JOINTS]; SETPOINT_HISTORY],
+                [0; SETPOINT_HISTORY],
+                [0; SETPOINT_HISTORY],
+            ),
             last_state_seq: 0,
             out,
             input,
@@ -113,7 +125,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         let done = self.clock.now_ns();
         self.stats.record_compute(done.saturating_sub(wake.woke_ns));
         let cycles = self.mine().cycles.fetch_add(1, Ordering::Relaxed) + 1;
-        if cycles % STATS_EVERY == 0 {
+        if cycles.is_multiple_of(STATS_EVERY) {
             self.mine().stats.force_push(self.stats.snapshot());
         }
     }
@@ -147,9 +159,12 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                         let _ = mine.returned.push(old);
                     }
                     self.plan_id = plan_id;
+                    self.start_tick = start_tick;
                     mine.plan_id.store(plan_id, Ordering::Relaxed);
-                    mine.samples
-                        .store(self.plan.as_ref().map_or(0, |p| p.as_slice().len()) as u64, Ordering::Relaxed);
+                    mine.samples.store(
+                        self.plan.as_ref().map_or(0, |p| p.as_slice().len()) as u64,
+                        Ordering::Relaxed,
+                    );
                     let _ = mine.events.push(RtEvent::Began { plan_id });
                 }
                 Err(error) => {
@@ -172,7 +187,10 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         let mut written = None;
         if let Some(sp) = out.setpoint {
             self.emitted += 1;
-            let on_plan = matches!(out.mode, Mode::Streaming { .. }) || out.done;
+            // A plan sample: streaming from the start tick on, or the plan's last sample.
+            let on_plan = self.plan_id != 0
+                && ((matches!(out.mode, Mode::Streaming { .. }) && wake.tick >= self.start_tick)
+                    || out.done);
             let msg = JointSetpoint {
                 version: WIRE_VERSION,
                 sample: if on_plan { out.index as u32 } else { 0 },
@@ -182,8 +200,17 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                 q: sp.q,
                 dq: sp.dq,
                 ddq: sp.ddq,
+                q_history: self.history.0,
+                plan_history: self.history.1,
+                sample_history: self.history.2,
             };
             self.out.write(&msg);
+            self.history.0.rotate_right(1);
+            self.history.1.rotate_right(1);
+            self.history.2.rotate_right(1);
+            self.history.0[0] = msg.q;
+            self.history.1[0] = msg.plan_id;
+            self.history.2[0] = msg.sample;
             written = Some(msg);
             if on_plan {
                 mine.sample.store(out.index as u64, Ordering::Relaxed);
@@ -195,7 +222,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                 let _ = mine.events.push(RtEvent::Prevented { violation });
             }
         }
-        if out.done {
+        if out.done && self.plan_id != 0 {
+            mine.finished_plan_id.store(self.plan_id, Ordering::Relaxed);
             let _ = mine.events.push(RtEvent::Finished {
                 plan_id: self.plan_id,
             });
@@ -215,7 +243,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             self.plan_id = 0;
             mine.plan_id.store(0, Ordering::Relaxed);
         }
-        mine.mode.store(loop_mode(out.mode).code(), Ordering::Relaxed);
+        mine.mode
+            .store(loop_mode(out.mode).code(), Ordering::Relaxed);
         self.publish_commanded();
 
         // 4. The record.

@@ -46,7 +46,10 @@ pub struct ArmThreadConfig {
 
 /// Spawns the thread; it ends when [`Shared::exit`] is set, or with an error it could not
 /// start with.
-pub fn spawn(config: ArmThreadConfig, shared: Arc<Shared>) -> std::io::Result<JoinHandle<Result<(), String>>> {
+pub fn spawn(
+    config: ArmThreadConfig,
+    shared: Arc<Shared>,
+) -> std::io::Result<JoinHandle<Result<(), String>>> {
     std::thread::Builder::new()
         .name(format!("rt-{}", config.arm.name()))
         .spawn(move || run(&config, &shared))
@@ -54,13 +57,17 @@ pub fn spawn(config: ArmThreadConfig, shared: Arc<Shared>) -> std::io::Result<Jo
 
 fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
     let arm = c.arm;
-    let node = create_node(c.domain.as_deref(), &format!("bilbo-control-{}", arm.name()))
-        .map_err(|e| e.to_string())?;
-    let sink = setpoint_sink(&node, &c.names, arm)?;
+    let node = create_node(
+        c.domain.as_deref(),
+        &format!("bilbo-control-{}", arm.name()),
+    )
+    .map_err(|e| e.to_string())?;
     let started = monotonic_ns();
     let give_up = || {
-        shared.exit.load(Ordering::Relaxed) || monotonic_ns().saturating_sub(started) > c.arm_wait_ns
+        shared.exit.load(Ordering::Relaxed)
+            || monotonic_ns().saturating_sub(started) > c.arm_wait_ns
     };
+    let sink = setpoint_sink(&node, &c.names, arm, give_up)?;
     let mut source = arm_state_source(&node, &c.names, arm, give_up)?;
     // The arm's first state: where it is commanded now is where the streamer holds.
     let first = loop {
@@ -99,8 +106,8 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
         .store(report.fifo, Ordering::Relaxed);
 
     let clock = MonotonicClock;
-    let schedule = Schedule::joining(c.epoch_ns, PERIOD_NS, clock_now(&clock))
-        .map_err(|e| e.to_string())?;
+    let schedule =
+        Schedule::joining(c.epoch_ns, PERIOD_NS, clock_now(&clock)).map_err(|e| e.to_string())?;
     let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared);
     arm_loop.run();
     drop(arm_loop);

@@ -118,12 +118,54 @@ pub struct Daemon {
 
 impl std::fmt::Debug for Daemon {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Daemon").field("prefix", &self.options.names.prefix()).finish()
+        f.debug_struct("Daemon")
+            .field("prefix", &self.options.names.prefix())
+            .finish()
     }
 }
 
 fn err<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> String + '_ {
     move |e| format!("{what}: {e}")
+}
+
+type StatusEnds = (
+    Blackboard<ipc::Service>,
+    iceoryx2::port::writer::Writer<ipc::Service, u32>,
+    EntryHandleMut<ipc::Service, u32, ControlStatus>,
+);
+
+/// The status blackboard, created fresh: after a restart the previous daemon's one is removed
+/// once its last reader lets go (bilboctl reads and closes), so creating is retried for a while.
+fn status_blackboard(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+    wait_ms: u64,
+) -> Result<StatusEnds, String> {
+    let deadline = monotonic_ns() + wait_ms * 1_000_000;
+    loop {
+        let attempt = open::create_status_blackboard(node, names)
+            .map_err(|e| e.to_string())
+            .and_then(|board| {
+                let writer = board
+                    .writer_builder()
+                    .create()
+                    .map_err(|e| format!("status writer: {e:?}"))?;
+                let entry = writer
+                    .entry::<ControlStatus>(&BLACKBOARD_KEY)
+                    .map_err(|e| format!("status entry: {e:?}"))?;
+                Ok((board, writer, entry))
+            });
+        match attempt {
+            Ok(ends) => return Ok(ends),
+            Err(e) if monotonic_ns() > deadline => {
+                return Err(format!(
+                    "status blackboard: {e} (still held open by a reader of a previous daemon, \
+                     or another bilbo-control runs on this prefix)"
+                ));
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
 }
 
 impl Daemon {
@@ -142,10 +184,10 @@ impl Daemon {
             },
         ];
         let k = &c.control;
-        if k.lock_memory {
-            if let Err(w) = rt::lock_memory() {
-                tracing::warn!("{w}");
-            }
+        if k.lock_memory
+            && let Err(w) = rt::lock_memory()
+        {
+            tracing::warn!("{w}");
         }
         let dma = if k.cpu_dma_latency {
             match CpuDmaLatency::hold_zero() {
@@ -160,31 +202,20 @@ impl Daemon {
         };
 
         let names = &options.names;
-        let node = create_node(options.domain.as_deref(), "bilbo-control").map_err(|e| e.to_string())?;
+        let node =
+            create_node(options.domain.as_deref(), "bilbo-control").map_err(|e| e.to_string())?;
         let trajectory_service = open::trajectory(&node, names).map_err(|e| e.to_string())?;
         let trajectories = trajectory_service
             .subscriber_builder()
             .create()
             .map_err(|e| format!("trajectory subscriber: {e:?}"))?;
         let episode_service = open::episode(&node, names).map_err(|e| e.to_string())?;
-        let episode_server = episode_service
-            .server_builder()
-            .create()
-            .map_err(|e| format!("episode server: {e:?} (is another bilbo-control running on this prefix?)"))?;
+        let episode_server = episode_service.server_builder().create().map_err(|e| {
+            format!("episode server: {e:?} (is another bilbo-control running on this prefix?)")
+        })?;
         let events_service = open::events(&node, names).map_err(|e| e.to_string())?;
         let events = open::publisher(&events_service, &qos::EVENTS).map_err(|e| e.to_string())?;
-        let status_board = match open::create_status_blackboard(&node, names) {
-            Ok(b) => b,
-            Err(create) => open::open_status_blackboard(&node, names)
-                .map_err(|open| format!("status blackboard: cannot create ({create}) nor open ({open})"))?,
-        };
-        let status_writer = status_board
-            .writer_builder()
-            .create()
-            .map_err(|e| format!("status writer: {e:?}"))?;
-        let status = status_writer
-            .entry::<ControlStatus>(&BLACKBOARD_KEY)
-            .map_err(|e| format!("status entry: {e:?}"))?;
+        let (status_board, status_writer, status) = status_blackboard(&node, names, k.arm_wait_ms)?;
         let heartbeat =
             HeartbeatSender::new(&node, names, ProcessKind::Control).map_err(|e| e.to_string())?;
         let peers = PeerWatch::new(
@@ -332,7 +363,11 @@ impl Daemon {
             for (arm, handle) in &self.threads {
                 if handle.is_finished() {
                     let arm = *arm;
-                    let idx = self.threads.iter().position(|(a, _)| *a == arm).unwrap_or(0);
+                    let idx = self
+                        .threads
+                        .iter()
+                        .position(|(a, _)| *a == arm)
+                        .unwrap_or(0);
                     let (_, h) = self.threads.remove(idx);
                     let why = match h.join() {
                         Ok(Ok(())) => "ended".to_owned(),
@@ -389,10 +424,17 @@ impl Daemon {
 
     fn on_rt_event(&mut self, arm: Arm, e: RtEvent, now: u64) {
         match e {
-            RtEvent::Began { plan_id } => tracing::info!("{} arm: streaming plan {plan_id}", arm.name()),
-            RtEvent::Finished { plan_id } => tracing::info!("{} arm: plan {plan_id} done", arm.name()),
+            RtEvent::Began { plan_id } => {
+                tracing::info!("{} arm: streaming plan {plan_id}", arm.name())
+            }
+            RtEvent::Finished { plan_id } => {
+                tracing::info!("{} arm: plan {plan_id} done", arm.name())
+            }
             RtEvent::BeginRefused { plan_id, error } => {
-                let msg = format!("{} arm refused plan {plan_id} at its start: {error}", arm.name());
+                let msg = format!(
+                    "{} arm refused plan {plan_id} at its start: {error}",
+                    arm.name()
+                );
                 self.fault(&msg, now);
                 // The other arm may have begun: stop both.
                 self.shared.stop_requested.store(true, Ordering::Relaxed);
@@ -463,10 +505,17 @@ impl Daemon {
                 self.pool[0].push(left);
                 self.pool[1].push(right);
                 self.rejected += 1;
-                self.fault(&format!("trajectory of {n} samples does not fit the buffers"), now);
+                self.fault(
+                    &format!("trajectory of {n} samples does not fit the buffers"),
+                    now,
+                );
                 continue;
             }
-            if let Some(old) = self.newest.replace(Received { header, left, right }) {
+            if let Some(old) = self.newest.replace(Received {
+                header,
+                left,
+                right,
+            }) {
                 self.pool[0].push(old.left);
                 self.pool[1].push(old.right);
             }
@@ -488,7 +537,7 @@ impl Daemon {
             let reply = match cmd.validate() {
                 Err(e) => self.reject(request_id, &format!("invalid command: {e}")),
                 Ok(()) => match cmd.command() {
-                    Ok(CommandCode::Execute) => match self.execute(now) {
+                    Ok(CommandCode::Execute) => match self.receive_then_execute(now) {
                         Ok(msg) => self.accept(request_id, &msg),
                         Err(msg) => {
                             self.rejected += 1;
@@ -540,10 +589,18 @@ impl Daemon {
         )
     }
 
+    /// A trajectory published just before the command is taken first, then executed.
+    fn receive_then_execute(&mut self, now: u64) -> Result<String, String> {
+        self.receive_trajectories(now);
+        self.execute()
+    }
+
     /// Accepts the newest received trajectory and starts it on both arms.
-    fn execute(&mut self, now: u64) -> Result<String, String> {
+    fn execute(&mut self) -> Result<String, String> {
         if let Some(reason) = self.supervisor.latched() {
-            return Err(format!("refused: a fault is latched ({reason}); it clears once its cause is gone and the arms have held for 1 s"));
+            return Err(format!(
+                "refused: a fault is latched ({reason}); it clears once its cause is gone and the arms have held for 1 s"
+            ));
         }
         if self.shared.stop_requested.load(Ordering::Relaxed) {
             return Err("refused: a stop is in progress".into());
@@ -551,7 +608,11 @@ impl Daemon {
         for arm in Arm::BOTH {
             let mode = self.shared.arms[arm.index()].mode();
             if mode != LoopMode::Holding {
-                return Err(format!("refused: the {} arm is {} (not holding)", arm.name(), mode.name()));
+                return Err(format!(
+                    "refused: the {} arm is {} (not holding)",
+                    arm.name(),
+                    mode.name()
+                ));
             }
         }
         let Some(rx) = self.newest.take() else {
@@ -562,7 +623,7 @@ impl Daemon {
             Ok((msg, plan_id)) => {
                 // The buffers now belong to the arm threads (they hand them back).
                 let Received { left, right, .. } = rx;
-                let start_tick = self.start_tick(now);
+                let start_tick = self.start_tick(monotonic_ns());
                 let pushed_left = self.shared.arms[0].commands.push(RtCommand::Begin {
                     plan_id,
                     plan: left,
@@ -645,7 +706,12 @@ impl Daemon {
             &right_now,
             rest,
         )
-        .map_err(|r| format!("plan {} rejected before any setpoint was sent: {r}", h.plan_id))?;
+        .map_err(|r| {
+            format!(
+                "plan {} rejected before any setpoint was sent: {r}",
+                h.plan_id
+            )
+        })?;
         Ok((
             format!(
                 "plan {} accepted: {} samples ({:.3} s) on both arms",
@@ -681,13 +747,19 @@ impl Daemon {
         }
     }
 
-    fn inputs(&self, now: u64, signal: Option<bilbo_control_core::TerminationSignal>) -> SupervisorInputs {
+    fn inputs(
+        &self,
+        now: u64,
+        signal: Option<bilbo_control_core::TerminationSignal>,
+    ) -> SupervisorInputs {
+        // The arm threads stamp with their own wake-up time, which can be a moment after the
+        // `now` this cycle read: that is fresh, not "from the future".
         let fresh = |ns: u64| Freshness {
-            last_seen_ns: (ns != 0).then_some(ns),
+            last_seen_ns: (ns != 0).then_some(ns.min(now)),
         };
         let a = &self.shared.arms;
         let beat = |p: ProcessKind| Freshness {
-            last_seen_ns: self.peers.last(p).map(|b| b.received_ns),
+            last_seen_ns: self.peers.last(p).map(|b| b.received_ns.min(now)),
         };
         let both_streaming = a.iter().all(|x| x.mode() == LoopMode::Streaming)
             && a[0].plan_id.load(Ordering::Relaxed) == a[1].plan_id.load(Ordering::Relaxed);
@@ -738,7 +810,9 @@ impl Daemon {
                 .all(|a| a.mode() == LoopMode::Holding);
             if cause_gone && holding {
                 let since = *self.clear_since_ns.get_or_insert(now);
-                if now.saturating_sub(since) >= FAULT_CLEAR_NS || self.supervisor.latched().is_none() {
+                if now.saturating_sub(since) >= FAULT_CLEAR_NS
+                    || self.supervisor.latched().is_none()
+                {
                     if self.supervisor.latched().is_some() {
                         tracing::info!("fault cleared: its cause is gone and both arms hold");
                     }
@@ -776,7 +850,9 @@ impl Daemon {
             }
             self.last_cycles = cycles;
             // Late subscribers of the events history get it on the next update.
-            let _ = iceoryx2::port::update_connections::UpdateConnections::update_connections(&self.events);
+            let _ = iceoryx2::port::update_connections::UpdateConnections::update_connections(
+                &self.events,
+            );
         }
         if now.saturating_sub(self.last_status_line_ns) >= STATUS_LINE_EVERY_NS {
             self.last_status_line_ns = now;

@@ -188,6 +188,8 @@ pub struct ArmShared {
     pub plan_id: AtomicU64,
     /// Index of the last emitted plan sample.
     pub sample: AtomicU64,
+    /// The last plan streamed to its end (0: none).
+    pub finished_plan_id: AtomicU64,
     /// Samples of the plan.
     pub samples: AtomicU64,
     /// The last emitted command.
@@ -229,6 +231,7 @@ impl ArmShared {
             mode: AtomicU8::new(LoopMode::Starting.code()),
             plan_id: AtomicU64::new(0),
             sample: AtomicU64::new(0),
+            finished_plan_id: AtomicU64::new(0),
             samples: AtomicU64::new(0),
             commanded: CommandedCell::default(),
             state_seen_ns: AtomicU64::new(0),

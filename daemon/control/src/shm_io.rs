@@ -51,32 +51,47 @@ impl StateSource for BlackboardSource {
     }
 }
 
-/// Creates `arm`'s setpoint blackboard, or — after a restart, while the arm process still holds
-/// the old one open — opens it and becomes its writer (iceoryx2 removes a dead writer when the
-/// next node is created, so the writer slot is free again).
+/// Creates `arm`'s setpoint blackboard and becomes its writer, retrying every 10 ms until
+/// `give_up()` says stop. After a restart of the daemon the old service lives on while its
+/// bilbo-arm still reads it; the arm lets go once the stream has been silent for 100 ms
+/// (bilbo-arm's `SETPOINT_SILENCE`), and iceoryx2 removes the dead writer when this process
+/// creates its node, so the create then succeeds on a fresh service.
 pub fn setpoint_sink(
     node: &Node<ipc::Service>,
     names: &ServiceNames,
     arm: Arm,
+    mut give_up: impl FnMut() -> bool,
 ) -> Result<BlackboardSink, String> {
-    let board = match open::create_setpoint_blackboard(node, names, arm) {
-        Ok(b) => b,
-        Err(create) => open::open_setpoint_blackboard(node, names, arm).map_err(|open| {
-            format!("{arm:?} setpoint blackboard: cannot create ({create}) nor open ({open})")
-        })?,
-    };
-    let writer = board
-        .writer_builder()
-        .create()
-        .map_err(|e| format!("{arm:?} setpoint writer: {e:?} (is another bilbo-control running on this prefix?)"))?;
-    let entry = writer
-        .entry::<JointSetpoint>(&BLACKBOARD_KEY)
-        .map_err(|e| format!("{arm:?} setpoint entry: {e:?}"))?;
-    Ok(BlackboardSink {
-        entry,
-        _writer: writer,
-        _board: board,
-    })
+    loop {
+        let attempt = open::create_setpoint_blackboard(node, names, arm)
+            .map_err(|e| e.to_string())
+            .and_then(|board| {
+                let writer = board.writer_builder().create().map_err(|e| {
+                    format!("writer: {e:?} (is another bilbo-control running on this prefix?)")
+                })?;
+                let entry = writer
+                    .entry::<JointSetpoint>(&BLACKBOARD_KEY)
+                    .map_err(|e| format!("entry: {e:?}"))?;
+                Ok(BlackboardSink {
+                    entry,
+                    _writer: writer,
+                    _board: board,
+                })
+            });
+        match attempt {
+            Ok(sink) => return Ok(sink),
+            Err(e) => {
+                if give_up() {
+                    return Err(format!(
+                        "{} setpoint blackboard: {e} (a previous daemon's service is still held \
+                         open — is another bilbo-control running on this prefix?)",
+                        arm.name()
+                    ));
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    }
 }
 
 /// Opens `arm`'s state blackboard (created by its bilbo-arm), retrying every 10 ms until
@@ -105,7 +120,9 @@ pub fn arm_state_source(
             }
             Err(e) => {
                 if give_up() {
-                    return Err(format!("{arm:?} arm state: {e} (is its bilbo-arm running?)"));
+                    return Err(format!(
+                        "{arm:?} arm state: {e} (is its bilbo-arm running?)"
+                    ));
                 }
                 std::thread::sleep(Duration::from_millis(10));
             }

@@ -16,6 +16,7 @@ pub fn text(s: &str) -> Text {
 }
 
 /// An event.
+#[allow(clippy::too_many_arguments)]
 pub fn event(
     seq: u64,
     t_ns: u64,
@@ -85,9 +86,13 @@ pub fn arm_status(shared: &ArmShared, stats: Option<&LoopStatsSnapshot>) -> ArmL
         prevented: shared.prevented.load(Ordering::Relaxed),
         stops: shared.stops.load(Ordering::Relaxed),
         plan_id: shared.plan_id.load(Ordering::Relaxed),
+        finished_plan_id: shared.finished_plan_id.load(Ordering::Relaxed),
         ..ArmLoopStatus::default()
     };
-    let samples = shared.samples.load(Ordering::Relaxed).min(u64::from(u32::MAX)) as u32;
+    let samples = shared
+        .samples
+        .load(Ordering::Relaxed)
+        .min(u64::from(u32::MAX)) as u32;
     if s.plan_id != 0 {
         s.samples = samples;
         s.sample = (shared.sample.load(Ordering::Relaxed) as u32).min(samples);

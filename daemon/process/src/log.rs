@@ -13,14 +13,15 @@ const JOURNALD_SOCKET: &str = "/run/systemd/journal/socket";
 pub fn init(name: &str) {
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
     let under_systemd = std::env::var_os("INVOCATION_ID").is_some();
-    if under_systemd && Path::new(JOURNALD_SOCKET).exists() {
-        if let Ok(layer) = tracing_journald::layer() {
-            let _ = tracing_subscriber::registry()
-                .with(filter)
-                .with(layer.with_syslog_identifier(name.to_owned()))
-                .try_init();
-            return;
-        }
+    if under_systemd
+        && Path::new(JOURNALD_SOCKET).exists()
+        && let Ok(layer) = tracing_journald::layer()
+    {
+        let _ = tracing_subscriber::registry()
+            .with(filter)
+            .with(layer.with_syslog_identifier(name.to_owned()))
+            .try_init();
+        return;
     }
     let _ = tracing_subscriber::registry()
         .with(filter)

@@ -184,7 +184,9 @@ impl CpuDmaLatency {
         let mut file = File::options()
             .write(true)
             .open("/dev/cpu_dma_latency")
-            .map_err(|e| format!("/dev/cpu_dma_latency: {e} (deep CPU idle states stay allowed)"))?;
+            .map_err(|e| {
+                format!("/dev/cpu_dma_latency: {e} (deep CPU idle states stay allowed)")
+            })?;
         file.write_all(&0i32.to_ne_bytes())
             .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
         Ok(CpuDmaLatency { _file: file })

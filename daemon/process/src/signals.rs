@@ -39,7 +39,8 @@ impl Termination {
 
     /// Asks for termination from inside the process (as if SIGTERM had arrived).
     pub fn request(&self) {
-        self.raw.store(signal_hook::consts::SIGTERM, Ordering::Relaxed);
+        self.raw
+            .store(signal_hook::consts::SIGTERM, Ordering::Relaxed);
     }
 
     /// The signal that asked for termination, if any.

@@ -17,6 +17,9 @@ pub fn setpoint(seq: u64) -> JointSetpoint {
         q: Q_LEFT,
         dq: [0.01, -0.02, 0.03, -0.04, 0.05, -0.06, 0.07],
         ddq: [1.0, -2.0, 3.0, -4.0, 5.0, -6.0, 7.0],
+        q_history: [[0.0; 7]; 32],
+        plan_history: [0; 32],
+        sample_history: [0; 32],
     }
 }
 

@@ -1,0 +1,504 @@
+//! bilbo-arm: one arm (`--arm left|right`) behind the stack's blackboards.
+//!
+//! Each tick it opens the driver's cycle (the arm's state), publishes that state on
+//! `<prefix>/v1/arm/<arm>/state`, reads the newest setpoint from `<prefix>/v1/arm/<arm>/setpoint`
+//! (validated; a repeated `seq` is not a new command), passes it through the jitter buffer and
+//! gives the driver the setpoint due this tick. The `sim` backend runs its own absolute-deadline
+//! 1 kHz loop; the `franka` backend is paced by the robot (its `read_state` blocks on the
+//! robot's packet). A limit violation stops the arm with the Franka error name, exactly as the
+//! controller would; the state reports it and bilbo-control stops the other arm.
+
+mod wire;
+
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
+use std::time::Duration;
+
+use bilbo_arm::{ArmDriver, JitterBuffer, SimConfig, SimDriver};
+use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits};
+use bilbo_control_core::{Schedule, wait_for_next_tick};
+use bilbo_process::rt::{self, MonotonicClock, RtSettings};
+use bilbo_process::{HeartbeatSender, StackArgs, Termination, create_node, monotonic_ns};
+use bilbo_shm_types::open;
+use bilbo_shm_types::setpoint::{BLACKBOARD_KEY, SETPOINT_HISTORY};
+use bilbo_shm_types::{
+    Arm, ArmBackend, HealthStatus, JointSetpoint, ProcessKind, RobotModelCode, ServiceNames,
+};
+use clap::{Parser, ValueEnum};
+use iceoryx2::port::reader::EntryHandle;
+use iceoryx2::prelude::ipc;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Which {
+    Left,
+    Right,
+}
+
+/// One arm of the bilbo stack (simulated or real, as the configuration says).
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    #[command(flatten)]
+    stack: StackArgs,
+    /// Which arm.
+    #[arg(long, value_enum)]
+    arm: Which,
+    /// Jitter-buffer depth (ticks) between the setpoint stream and the arm's tick.
+    #[arg(long, default_value_t = 2)]
+    jitter_depth: u64,
+    /// SCHED_FIFO priority of the arm loop (0: SCHED_OTHER).
+    #[arg(long, default_value_t = 79)]
+    rt_priority: i32,
+    /// Write every setpoint received (as CSV: seq,t_ns,plan_id,sample,q1..q7) to this file at
+    /// exit, for the test harness and debugging; kept in a preallocated buffer of
+    /// `--record-capacity` setpoints (the oldest beyond it are counted, not kept).
+    #[arg(long, value_name = "FILE")]
+    record: Option<std::path::PathBuf>,
+    /// Consecutive ticks without a new setpoint after which the simulated arm stops with
+    /// communication_constraints_violation (Franka: 20). Raise it only on a host whose
+    /// scheduling stalls exceed 20 ms (a shared VM): the rule itself is unchanged.
+    #[arg(long, default_value_t = 20)]
+    lost_packet_limit: u32,
+    /// Capacity of the `--record` buffer (setpoints).
+    #[arg(long, default_value_t = 600_000)]
+    record_capacity: usize,
+}
+
+fn main() -> ExitCode {
+    bilbo_process::log::init("bilbo-arm");
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn model_code(m: bilbo_config::RobotModel) -> RobotModelCode {
+    match m {
+        bilbo_config::RobotModel::Fer => RobotModelCode::Fer,
+        bilbo_config::RobotModel::Fr3 => RobotModelCode::Fr3,
+        bilbo_config::RobotModel::Fr3_2025 => RobotModelCode::Fr3_2025,
+    }
+}
+
+/// A setpoint stream without a new `seq` for this many ticks has lost its writer.
+const SETPOINT_SILENCE_TICKS: u64 = 100;
+
+/// What the heartbeat thread reports.
+#[derive(Debug, Default)]
+struct Health {
+    ticks: AtomicU64,
+    /// 0 starting, 1 ready, 2 fault.
+    state: AtomicU8,
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let termination = Termination::register()?;
+    let config: BilboConfig = args.stack.load_config()?.config;
+    let arm = match args.arm {
+        Which::Left => Arm::Left,
+        Which::Right => Arm::Right,
+    };
+    let (left, right) = config.arm_limits();
+    let (arm_config, limits) = match arm {
+        Arm::Left => (&config.arms.left, left),
+        Arm::Right => (&config.arms.right, right),
+    };
+    let names = args.stack.names()?;
+    let health = Arc::new(Health::default());
+    let beat = spawn_heartbeat(
+        args.stack.domain.clone(),
+        names.clone(),
+        arm,
+        Arc::clone(&health),
+        termination.clone(),
+    )?;
+    let model = model_code(arm_config.robot);
+    let result = match arm_config.backend {
+        ArmBackendKind::Sim => {
+            let sim = SimConfig {
+                lost_packet_limit: args.lost_packet_limit,
+                ..SimConfig::default()
+            };
+            let mut driver = SimDriver::new(&limits, arm_config.start_q, sim)
+                .map_err(|e| format!("{} arm (sim): {e}", arm.name()))?;
+            let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Sim, &limits)?;
+            loop_.run(&mut driver, true, &termination, &health)
+        }
+        ArmBackendKind::Franka => {
+            let fc = bilbo_arm::FrankaConfig::new(arm_config.address.clone(), arm_config.robot);
+            let robot = bilbo_arm::FrankaRobot::connect(&fc).map_err(|e| {
+                format!("{} arm (franka at {}): {e}", arm.name(), arm_config.address)
+            })?;
+            let mut driver = robot.driver();
+            let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Franka, &limits)?;
+            loop_.run(&mut driver, false, &termination, &health)
+        }
+    };
+    termination.request();
+    let _ = beat.join();
+    result
+}
+
+fn spawn_heartbeat(
+    domain: Option<String>,
+    names: ServiceNames,
+    arm: Arm,
+    health: Arc<Health>,
+    termination: Termination,
+) -> Result<std::thread::JoinHandle<()>, String> {
+    let kind = match arm {
+        Arm::Left => ProcessKind::ArmLeft,
+        Arm::Right => ProcessKind::ArmRight,
+    };
+    std::thread::Builder::new()
+        .name("heartbeat".into())
+        .spawn(move || {
+            let Ok(node) = create_node(domain.as_deref(), &format!("bilbo-arm-{}-hb", arm.name()))
+            else {
+                tracing::error!("heartbeat node could not be created");
+                return;
+            };
+            let Ok(mut sender) = HeartbeatSender::new(&node, &names, kind) else {
+                tracing::error!("heartbeat service could not be opened");
+                return;
+            };
+            let mut last_ticks = 0;
+            while termination.requested().is_none() {
+                let ticks = health.ticks.load(Ordering::Relaxed);
+                let status = match health.state.load(Ordering::Relaxed) {
+                    _ if ticks == last_ticks => HealthStatus::Starting,
+                    2 => HealthStatus::Fault,
+                    1 => HealthStatus::Ready,
+                    _ => HealthStatus::Starting,
+                };
+                last_ticks = ticks;
+                let _ = sender.send(status, monotonic_ns());
+                std::thread::sleep(Duration::from_nanos(
+                    bilbo_shm_types::qos::HEARTBEAT_PERIOD_NS,
+                ));
+            }
+            let _ = sender.send(HealthStatus::Stopping, monotonic_ns());
+        })
+        .map_err(|e| format!("cannot spawn the heartbeat thread: {e}"))
+}
+
+/// The setpoint blackboard's reader side (kept together: the entry lives as long as its port).
+type SetpointEnds = (
+    open::Blackboard<ipc::Service>,
+    iceoryx2::port::reader::Reader<ipc::Service, u32>,
+    EntryHandle<ipc::Service, u32, JointSetpoint>,
+);
+
+/// What the setpoint intake remembers between ticks.
+#[derive(Debug, Default)]
+struct Intake {
+    last_in_seq: u64,
+    last_new_tick: u64,
+    prev_q: Option<bilbo_shm_types::Joints>,
+    rebuilt: u64,
+    repins: u64,
+    last_repin_tick: u64,
+    bad: u64,
+}
+
+/// The arm's ports and buffers.
+struct ArmProcess<'a> {
+    arm: Arm,
+    model: RobotModelCode,
+    backend: ArmBackend,
+    names: &'a ServiceNames,
+    node: iceoryx2::node::Node<ipc::Service>,
+    _state_board: open::Blackboard<ipc::Service>,
+    _state_writer: iceoryx2::port::writer::Writer<ipc::Service, u32>,
+    state_out: iceoryx2::port::writer::EntryHandleMut<ipc::Service, u32, bilbo_shm_types::ArmState>,
+    setpoint_in: Option<SetpointEnds>,
+    jitter: JitterBuffer,
+    rt_priority: i32,
+    record: Option<(std::path::PathBuf, Vec<JointSetpoint>)>,
+    _limits: &'a JointLimits,
+}
+
+impl<'a> ArmProcess<'a> {
+    fn new(
+        args: &Args,
+        names: &'a ServiceNames,
+        arm: Arm,
+        model: RobotModelCode,
+        backend: ArmBackend,
+        limits: &'a JointLimits,
+    ) -> Result<ArmProcess<'a>, String> {
+        let node = create_node(
+            args.stack.domain.as_deref(),
+            &format!("bilbo-arm-{}", arm.name()),
+        )
+        .map_err(|e| e.to_string())?;
+        let board = match open::create_arm_state_blackboard(&node, names, arm) {
+            Ok(b) => b,
+            Err(create) => open::open_arm_state_blackboard(&node, names, arm).map_err(|open| {
+                format!(
+                    "{} arm state blackboard: cannot create ({create}) nor open ({open})",
+                    arm.name()
+                )
+            })?,
+        };
+        let writer = board.writer_builder().create().map_err(|e| {
+            format!(
+                "{} arm state writer: {e:?} (is another bilbo-arm --arm {} running?)",
+                arm.name(),
+                arm.name()
+            )
+        })?;
+        let state_out = writer
+            .entry::<bilbo_shm_types::ArmState>(&BLACKBOARD_KEY)
+            .map_err(|e| format!("arm state entry: {e:?}"))?;
+        // Room for the depth, a full history rebuild and more.
+        let capacity = (4 * args.jitter_depth as usize).max(256);
+        let jitter = JitterBuffer::new(capacity, args.jitter_depth).map_err(|e| e.to_string())?;
+        Ok(ArmProcess {
+            arm,
+            model,
+            backend,
+            names,
+            node,
+            _state_board: board,
+            _state_writer: writer,
+            state_out,
+            setpoint_in: None,
+            jitter,
+            rt_priority: args.rt_priority,
+            record: args
+                .record
+                .clone()
+                .map(|p| (p, Vec::with_capacity(args.record_capacity))),
+            _limits: limits,
+        })
+    }
+
+    /// Opens the setpoint blackboard once bilbo-control has created it.
+    fn connect_setpoints(&mut self) {
+        if self.setpoint_in.is_some() {
+            return;
+        }
+        let Ok(board) = open::open_setpoint_blackboard(&self.node, self.names, self.arm) else {
+            return;
+        };
+        let Ok(reader) = board.reader_builder().create() else {
+            return;
+        };
+        let Ok(entry) = reader.entry::<JointSetpoint>(&BLACKBOARD_KEY) else {
+            return;
+        };
+        tracing::info!("{} arm: setpoint stream connected", self.arm.name());
+        self.jitter.reset();
+        self.setpoint_in = Some((board, reader, entry));
+    }
+
+    /// Reads the newest setpoint: connects to the stream, notices a restarted or vanished
+    /// writer, rebuilds what this process missed from the setpoint's history, re-pins the
+    /// jitter buffer while holding, and stores everything new in order.
+    fn intake(&mut self, tick: u64, st: &mut Intake) {
+        if self.setpoint_in.is_none() && tick.is_multiple_of(10) {
+            self.connect_setpoints();
+            st.last_new_tick = tick;
+        }
+        let Some((_, _, entry)) = &self.setpoint_in else {
+            return;
+        };
+        let sp = *entry.get();
+        if sp.seq < st.last_in_seq {
+            // A new writer (the daemon restarted): a new stream.
+            st.last_in_seq = 0;
+            st.prev_q = None;
+            self.jitter.reset();
+        }
+        if sp.seq != st.last_in_seq {
+            st.last_new_tick = tick;
+        } else if tick.saturating_sub(st.last_new_tick) > SETPOINT_SILENCE_TICKS {
+            // The writer is gone: let go of its service so a restarted daemon can create a
+            // fresh one; reconnect when it exists again.
+            tracing::warn!(
+                "{} arm: the setpoint stream went silent; reconnecting",
+                self.arm.name()
+            );
+            self.setpoint_in = None;
+            st.last_in_seq = 0;
+            st.prev_q = None;
+            self.jitter.reset();
+            return;
+        }
+        if sp.validate().is_err() {
+            st.bad += 1;
+            if st.bad == 1 || st.bad.is_multiple_of(1000) {
+                tracing::warn!(
+                    "{} arm: {} invalid setpoint(s) ignored",
+                    self.arm.name(),
+                    st.bad
+                );
+            }
+            return;
+        }
+        if sp.is_unset() || sp.seq <= st.last_in_seq {
+            return;
+        }
+        // Rebuild the updates this read missed from the setpoint's history, oldest first.
+        let missed = (sp.seq - st.last_in_seq - 1) as usize;
+        if st.last_in_seq > 0 && missed > 0 {
+            st.rebuilt += missed.min(SETPOINT_HISTORY) as u64;
+            for back in (1..=missed.min(SETPOINT_HISTORY)).rev() {
+                if let Some(earlier) = wire::earlier(&sp, back, st.prev_q) {
+                    self.accept(earlier);
+                    st.prev_q = Some(earlier.q);
+                }
+            }
+        }
+        // While holding, give the buffer its full depth back if lost periods of the writer ate
+        // into it (each costs a tick of margin for good), so a motion never starts with a thin
+        // buffer. Dropping buffered holds is harmless: an extrapolated hold is the same hold.
+        let hold = sp.plan_id == 0 && st.prev_q == Some(sp.q);
+        let depth = self.jitter.depth() as usize;
+        if hold
+            && depth >= 4
+            && self.jitter.fill() < depth / 2
+            && tick.saturating_sub(st.last_repin_tick) > 4 * depth as u64
+        {
+            self.jitter.reset();
+            st.repins += 1;
+            st.last_repin_tick = tick;
+        }
+        st.last_in_seq = sp.seq;
+        st.prev_q = Some(sp.q);
+        self.accept(sp);
+    }
+
+    /// One setpoint into the jitter buffer (and the record).
+    fn accept(&mut self, sp: JointSetpoint) {
+        if let Some((_, buf)) = &mut self.record
+            && buf.len() < buf.capacity()
+        {
+            buf.push(sp);
+        }
+        let _ = self.jitter.push(wire::setpoint(&sp));
+    }
+
+    fn run<D: ArmDriver>(
+        mut self,
+        driver: &mut D,
+        paced_here: bool,
+        termination: &Termination,
+        health: &Health,
+    ) -> Result<(), String> {
+        let report = rt::apply_to_current_thread(&RtSettings {
+            fifo_priority: (self.rt_priority > 0).then_some(self.rt_priority),
+            cpu: None,
+            prefault_stack_kib: 256,
+        });
+        for w in &report.warnings {
+            tracing::warn!("{} arm: {w}", self.arm.name());
+        }
+        let clock = MonotonicClock;
+        let mut schedule = Schedule::new(monotonic_ns(), 1_000_000).map_err(|e| e.to_string())?;
+        let mut seq = 0u64;
+        let mut tick = 0u64;
+        let mut intake = Intake::default();
+        let mut faulted = false;
+        health.state.store(1, Ordering::Relaxed);
+        while termination.requested().is_none() {
+            if paced_here {
+                let wake = wait_for_next_tick(&clock, &mut schedule);
+                // First what arrived (with the history of what this process missed while it
+                // was not running), then the robot cycles it owes.
+                self.intake(wake.tick, &mut intake);
+                // The simulated arm's time is its cycle count: a stall of this process that
+                // skipped periods must still pass as that many robot cycles (the real robot
+                // does not stall with the PC; it extrapolates the packets it did not get), so
+                // run them — with what the jitter buffer holds for them, or nothing.
+                for skipped in (wake.tick - wake.skipped)..wake.tick {
+                    driver
+                        .read_state()
+                        .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                    let due = self.jitter.pop_for_tick(skipped);
+                    driver
+                        .command(due.as_ref())
+                        .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                }
+                tick = wake.tick;
+            } else {
+                tick += 1;
+                self.intake(tick, &mut intake);
+            }
+            let state = driver
+                .read_state()
+                .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+            seq += 1;
+            let now = monotonic_ns();
+            self.state_out.update_with_copy(wire::arm_state(
+                &state,
+                self.arm,
+                self.model,
+                self.backend,
+                seq,
+                now,
+            ));
+            if state.errors.any() && !faulted {
+                faulted = true;
+                tracing::error!(
+                    "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, {} \
+                     rebuilt, {} re-pins",
+                    self.arm.name(),
+                    state.errors.names().collect::<Vec<_>>().join(", "),
+                    state
+                        .fault
+                        .as_ref()
+                        .and_then(|f| f.violation.as_ref())
+                        .map(|v| v.to_string()),
+                    self.jitter.stats(),
+                    self.jitter.fill(),
+                    intake.rebuilt,
+                    intake.repins
+                );
+            }
+            faulted &= state.errors.any();
+            health
+                .state
+                .store(if state.errors.any() { 2 } else { 1 }, Ordering::Relaxed);
+            health.ticks.fetch_add(1, Ordering::Relaxed);
+
+            let due = self.jitter.pop_for_tick(tick);
+            driver
+                .command(due.as_ref())
+                .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+        }
+        tracing::info!(
+            "{} arm: terminating ({} missed setpoint(s) rebuilt from the history, {} re-pin(s) \
+             while holding, {} invalid setpoint(s); jitter buffer {:?})",
+            self.arm.name(),
+            intake.rebuilt,
+            intake.repins,
+            intake.bad,
+            self.jitter.stats()
+        );
+        if let Some((path, buf)) = &self.record {
+            write_record(path, buf).map_err(|e| format!("--record {}: {e}", path.display()))?;
+        }
+        Ok(())
+    }
+}
+
+fn write_record(path: &std::path::Path, setpoints: &[JointSetpoint]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "seq,t_ns,plan_id,sample,q1,q2,q3,q4,q5,q6,q7")?;
+    for sp in setpoints {
+        write!(out, "{},{},{},{}", sp.seq, sp.t_ns, sp.plan_id, sp.sample)?;
+        for q in sp.q {
+            write!(out, ",{q:?}")?;
+        }
+        writeln!(out)?;
+    }
+    out.flush()
+}
