@@ -124,7 +124,11 @@ fn a_recording_killed_mid_write_reads_up_to_its_last_flush() {
         assert_eq!(sp.len() as u64, n);
         assert_eq!(st.len() as u64, n);
         for (k, (s, a)) in sp.iter().zip(st).enumerate() {
-            assert_eq!(s.to_wire(), setpoint(arm, k as u64), "{arm:?} setpoint {k}");
+            assert_eq!(
+                s.to_wire(&sp[..k]),
+                setpoint(arm, k as u64),
+                "{arm:?} setpoint {k}"
+            );
             assert_eq!(
                 a.to_wire().unwrap(),
                 state(arm, k as u64),

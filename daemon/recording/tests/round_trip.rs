@@ -8,6 +8,7 @@ mod common;
 use bilbo_recording::{
     Compression, PlanRecord, ReadWarning, Recorder, RecorderOptions, read_recording,
 };
+use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{
     Arm, ArmErrorFlags, ArmMode, BagMetricsMsg, EpisodeMode, EventKind, InitialState, MethodCode,
     TrajectoryHeader, WIRE_VERSION,
@@ -116,10 +117,12 @@ fn round_trip(compression: Compression) {
         for arm in Arm::BOTH {
             let mut sp = setpoint(arm, k);
             let mut st = state(arm, k);
-            if k == 13 {
+            if k == 49 {
+                // The last one, so no later setpoint's history repeats it.
                 sp.q[2] = f64::NAN;
-                sp.q_history[3][6] = f64::NEG_INFINITY;
                 sp.dq[0] = f64::INFINITY;
+            }
+            if k == 13 {
                 st.dq[6] = f64::NAN;
                 st.mode = 99; // a rogue code: recorded as unknown(99)
                 st.error_flags = ArmErrorFlags::JOINT_REFLEX.bits() | (1 << 45);
@@ -217,8 +220,8 @@ fn round_trip(compression: Compression) {
             .collect();
         let got = &rec.setpoints[arm.index()];
         assert_eq!(got.len(), want.len());
-        for (g, w) in got.iter().zip(want) {
-            let g = g.to_wire();
+        for (k, (g, w)) in got.iter().zip(want).enumerate() {
+            let g = g.to_wire(&got[..k]);
             assert_eq!(
                 (g.version, g.sample, g.seq, g.t_ns, g.plan_id),
                 (w.version, w.sample, w.seq, w.t_ns, w.plan_id)
@@ -231,7 +234,9 @@ fn round_trip(compression: Compression) {
                 (g.plan_history, g.sample_history),
                 (w.plan_history, w.sample_history)
             );
-            let flat = |h: &[[f64; 7]; 4]| h.iter().flatten().copied().collect::<Vec<f64>>();
+            let flat = |h: &[[f64; 7]; SETPOINT_HISTORY]| {
+                h.iter().flatten().copied().collect::<Vec<f64>>()
+            };
             assert!(same_all(&flat(&g.q_history), &flat(&w.q_history)));
         }
         let want: Vec<_> = states
@@ -278,7 +283,7 @@ fn round_trip(compression: Compression) {
     assert_eq!(rogue.mode, "unknown(99)");
     assert_eq!(rogue.errors, ["joint_reflex", "bit_45"]);
     assert!(rogue.dq[6].is_nan());
-    assert!(rec.setpoints[1][13].q[2].is_nan() && rec.setpoints[1][13].dq[0].is_nan());
+    assert!(rec.setpoints[1][49].q[2].is_nan() && rec.setpoints[1][49].dq[0].is_nan());
     assert_eq!(rec.states[1][20].mode, "error");
 
     // Markers: only the used points, NaN kept as NaN.

@@ -5,10 +5,13 @@ use bilbo_shm_types::{JointSetpoint, Joints, WIRE_VERSION};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// A [`JointSetpoint`] as recorded (log time = `t_ns`), every field. The history fields repeat
-/// the previous setpoints (a blackboard redundancy); they are kept so the record is the wire
-/// message exactly, and cost little after compression (they repeat the previous messages'
-/// text, which zstd matches).
+/// A [`JointSetpoint`] as recorded (log time = `t_ns`).
+///
+/// The wire's history fields (`q_history`, `plan_history`, `sample_history`: the previous
+/// [`SETPOINT_HISTORY`] setpoints, repeated so an arm that missed blackboard updates can rebuild
+/// them) are not recorded: the recorder gets every setpoint from the control, so they are the
+/// previous messages of this very channel, and storing them would multiply the size of the
+/// busiest channel by ~10 for nothing. [`SetpointRecord::to_wire`] rebuilds them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SetpointRecord {
     /// When the setpoint is due (CLOCK_MONOTONIC, ns).
@@ -31,14 +34,6 @@ pub struct SetpointRecord {
     #[serde(with = "crate::nullable::array")]
     #[schemars(with = "[Option<f64>; 7]")]
     pub ddq: Joints,
-    /// Positions of the previous setpoints (`seq − 1` first).
-    #[serde(with = "crate::nullable::rows")]
-    #[schemars(with = "[[Option<f64>; 7]; SETPOINT_HISTORY]")]
-    pub q_history: [Joints; SETPOINT_HISTORY],
-    /// Their plan ids.
-    pub plan_history: [u64; SETPOINT_HISTORY],
-    /// Their samples.
-    pub sample_history: [u32; SETPOINT_HISTORY],
 }
 
 impl From<&JointSetpoint> for SetpointRecord {
@@ -51,16 +46,27 @@ impl From<&JointSetpoint> for SetpointRecord {
             q: s.q,
             dq: s.dq,
             ddq: s.ddq,
-            q_history: s.q_history,
-            plan_history: s.plan_history,
-            sample_history: s.sample_history,
         }
     }
 }
 
 impl SetpointRecord {
-    /// The wire setpoint again (non-finite values come back as NaN).
-    pub fn to_wire(&self) -> JointSetpoint {
+    /// The wire setpoint again (non-finite values come back as NaN), its history rebuilt from
+    /// `earlier`, the records recorded before it on the same channel (oldest first; only the
+    /// last [`SETPOINT_HISTORY`] are used). Where `earlier` does not reach back far enough, the
+    /// oldest setpoint available repeats — the wire's own rule at the start of a stream — so
+    /// for the first setpoints of a recording that began mid-stream those entries are not the
+    /// ones that were sent.
+    pub fn to_wire(&self, earlier: &[SetpointRecord]) -> JointSetpoint {
+        let recent = &earlier[earlier.len().saturating_sub(SETPOINT_HISTORY)..];
+        let oldest = recent.first().unwrap_or(self);
+        let back = |i: usize| -> &SetpointRecord {
+            // History entry i is the setpoint i + 1 before this one.
+            recent
+                .len()
+                .checked_sub(i + 1)
+                .map_or(oldest, |k| &recent[k])
+        };
         JointSetpoint {
             version: WIRE_VERSION,
             sample: self.sample,
@@ -70,9 +76,9 @@ impl SetpointRecord {
             q: self.q,
             dq: self.dq,
             ddq: self.ddq,
-            q_history: self.q_history,
-            plan_history: self.plan_history,
-            sample_history: self.sample_history,
+            q_history: std::array::from_fn(|i| back(i).q),
+            plan_history: std::array::from_fn(|i| back(i).plan_id),
+            sample_history: std::array::from_fn(|i| back(i).sample),
         }
     }
 }

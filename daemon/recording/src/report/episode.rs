@@ -64,7 +64,8 @@ pub struct SetpointCheck {
     pub limits: String,
     /// The first violation of a position, velocity, acceleration or jerk limit, in words.
     pub first_violation: Option<String>,
-    /// Largest |value| / limit over joints and quantities.
+    /// Largest |value| / limit over the recorded samples, joints and quantities (NaN if a
+    /// setpoint was not finite).
     pub peak_ratio: f64,
 }
 
@@ -169,6 +170,9 @@ pub fn check_setpoints(rec: &Recording, arm: usize, limits: &JointLimits) -> Set
         .map(|w| w[1].seq.saturating_sub(w[0].seq).saturating_sub(1))
         .sum();
     let v = verify(&positions, limits, RestTolerance::default(), None);
+    // The verifier's peaks include the hold it appends after the last sample, which for a
+    // recording that stops mid-motion is a jump; the peaks reported are the recorded samples'.
+    let peak_ratio = recorded_peak_ratio(&positions, limits);
     let first_violation = v.first_violation.map(|x| match x.quantity {
         VerifyQuantity::EndVelocity | VerifyQuantity::EndAcceleration => {
             format!("not at rest at the last setpoint ({x})")
@@ -180,8 +184,40 @@ pub fn check_setpoints(rec: &Recording, arm: usize, limits: &JointLimits) -> Set
         missed_ticks,
         limits: limits.name.clone(),
         first_violation,
-        peak_ratio: v.peaks.max(),
+        peak_ratio,
     }
+}
+
+/// Largest |value| / limit of the recorded samples themselves: position as the fraction of the
+/// half-range from the centre (1 = on a limit), velocity against the box and the FR3 curve,
+/// acceleration and jerk against their boxes (backward differences at 1 ms, from rest).
+fn recorded_peak_ratio(positions: &[[f64; 7]], limits: &JointLimits) -> f64 {
+    let [v, a, jerk] = bilbo_plots::joint_limits::derivatives(positions);
+    let mut peak = 0.0f64;
+    for k in 0..positions.len() {
+        for j in 0..7 {
+            let q = positions[k][j];
+            let half = 0.5 * (limits.q_max[j] - limits.q_min[j]);
+            let centre = 0.5 * (limits.q_max[j] + limits.q_min[j]);
+            let vel_limit = if v[k][j] >= 0.0 {
+                limits.velocity_upper(j, q)
+            } else {
+                -limits.velocity_lower(j, q)
+            };
+            for r in [
+                (q - centre).abs() / half,
+                v[k][j].abs() / vel_limit,
+                a[k][j].abs() / limits.ddq_max[j],
+                jerk[k][j].abs() / limits.dddq_max[j],
+            ] {
+                if r.is_nan() {
+                    return f64::NAN;
+                }
+                peak = peak.max(r);
+            }
+        }
+    }
+    peak
 }
 
 /// Summarises one recording; `config` is the configuration stored in it, if it had one.

@@ -43,7 +43,7 @@ pub(crate) fn summary(
     title: &str,
     episodes: &[EpisodeSummary],
     warnings: &[String],
-    out_dir: &Path,
+    joint_plots: bool,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Report: {title}\n");
@@ -57,12 +57,12 @@ pub(crate) fn summary(
         s,
         "- `metrics.svg`: area ratio, volume ratio and |1 − E| per action against their targets"
     );
-    if episodes.len() == 1 {
+    if joint_plots && episodes.len() == 1 {
         let _ = writeln!(
             s,
             "- `joints_left.svg`, `joints_right.svg`: commanded position, velocity, acceleration, jerk per joint against the limits"
         );
-    } else {
+    } else if joint_plots {
         let _ = writeln!(
             s,
             "- `episodes/*/joints_{{left,right}}.svg`: per recording, commanded joints against the limits"
@@ -76,9 +76,8 @@ pub(crate) fn summary(
     }
     let _ = writeln!(
         s,
-        "\n_Rendered by bilbo-recording {} into {}._",
-        env!("CARGO_PKG_VERSION"),
-        out_dir.display()
+        "\n_Rendered by bilbo-recording {}._",
+        env!("CARGO_PKG_VERSION")
     );
     s
 }

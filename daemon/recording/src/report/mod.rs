@@ -206,7 +206,7 @@ pub fn render(
         }
     });
     figures::metrics_figure(&title, &episodes, out_dir, &mut files)?;
-    let md = markdown::summary(&title, &episodes, &warnings, out_dir);
+    let md = markdown::summary(&title, &episodes, &warnings, options.joint_plots);
     write_file(&out_dir.join("summary.md"), &md, &mut files)?;
     Ok(ReportSummary {
         episodes,

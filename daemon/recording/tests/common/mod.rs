@@ -10,6 +10,7 @@ use bilbo_recording::{
     Decision, EpisodeInfo, Fault, Observation, Outcome, OutcomeResult, Recorder, RecorderOptions,
     Targets,
 };
+use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{
     Arm, ArmMode, ArmState, BagMetricsMsg, EpisodeEvent, EpisodeMode, EpisodeStage, EventKind,
     InitialState, JointSetpoint, MarkerFrame, MarkerSource, MethodCode, Text, WIRE_VERSION,
@@ -68,7 +69,7 @@ pub fn setpoint(arm: Arm, k: u64) -> JointSetpoint {
         dq: std::array::from_fn(|j| (q[j] - qp[j]) * 1e3),
         ddq: std::array::from_fn(|j| 0.01 * j as f64 - 0.5),
         q_history: std::array::from_fn(|i| q_at(arm, k.saturating_sub(i as u64 + 1))),
-        plan_history: [7; 4],
+        plan_history: [7; SETPOINT_HISTORY],
         sample_history: std::array::from_fn(|i| k.saturating_sub(i as u64 + 1) as u32),
     }
 }
