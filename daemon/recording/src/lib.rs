@@ -22,6 +22,30 @@
 //! | `/trajectory` | [`PlanRecord`] | per accepted plan |
 //!
 //! Pure library: no threads, no clock (every time is a parameter), no IPC.
+//!
+//! # In the control daemon's recorder thread
+//!
+//! ```no_run
+//! # use bilbo_recording::*;
+//! # fn now_ns() -> u64 { 0 }
+//! # let (info, config): (EpisodeInfo, bilbo_config::BilboConfig) = todo!();
+//! # let drained: Vec<(bilbo_shm_types::Arm, bilbo_shm_types::JointSetpoint)> = vec![];
+//! let path = std::path::Path::new("episode-3.mcap");
+//! let mut rec = Recorder::create(path, &info, &config, RecorderOptions::default(), now_ns())?;
+//! for (arm, setpoint) in &drained {
+//!     // …everything the ring delivered: setpoints, states, frames, metrics, events…
+//!     rec.setpoint(*arm, setpoint)?;
+//! }
+//! rec.flush_if_due(now_ns())?; // at least every flush_interval_ns
+//! // …at the end of the episode:
+//! // rec.outcome(&outcome)?;
+//! rec.finish()?;
+//! # Ok::<(), RecordError>(())
+//! ```
+//!
+//! A recorder dropped without [`Recorder::finish`] (an unwinding panic) still writes the
+//! summary and footer (the mcap writer finishes on drop); a killed process leaves a file that
+//! [`read_recording`] reads up to the last flush.
 
 pub(crate) mod codes;
 pub mod error;

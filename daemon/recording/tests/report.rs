@@ -260,3 +260,27 @@ fn no_recordings_and_unreadable_ones_are_errors() {
     let e = render(&[p], dir.path(), &ReportOptions::default()).unwrap_err();
     assert!(e.to_string().contains("not an MCAP file"), "{e}");
 }
+
+#[test]
+fn a_setpoint_jump_is_reported_as_a_limit_violation() {
+    let mut rec = bilbo_recording::Recording::default();
+    for k in 0..100u64 {
+        let mut sp = setpoint(bilbo_shm_types::Arm::Left, k);
+        if k >= 50 {
+            sp.q[3] += 0.01; // 10 rad/s in one tick
+        }
+        if k != 70 {
+            rec.setpoints[0].push(bilbo_recording::SetpointRecord::from(&sp));
+        }
+    }
+    let limits = bilbo_config::RobotModel::Fer.limits();
+    let c = bilbo_recording::report::check_setpoints(&rec, 0, &limits);
+    assert_eq!(c.samples, 99);
+    assert_eq!(c.missed_ticks, 1);
+    let v = c.first_violation.unwrap();
+    assert!(
+        v.contains("joint 4") && v.contains("sample 50") && v.contains("velocity"),
+        "{v}"
+    );
+    assert!(c.peak_ratio > 1.0, "{}", c.peak_ratio);
+}
