@@ -405,3 +405,25 @@ fn count_flush_bounds_unflushed_messages() {
     // Nothing pending: no flush even when due.
     assert!(!r.flush_if_due(T0 + 500 * MS).unwrap());
 }
+
+proptest::proptest! {
+    /// Any f64 (subnormals, extremes, NaN, ±inf) survives record → JSON → record exactly, or
+    /// as NaN where it was not finite.
+    #[test]
+    fn any_float_round_trips_through_json(
+        q in proptest::array::uniform7(proptest::num::f64::ANY),
+        dq in proptest::array::uniform7(proptest::num::f64::ANY),
+        seq in 1u64..u64::MAX,
+    ) {
+        let mut sp = setpoint(Arm::Left, 3);
+        sp.q = q;
+        sp.dq = dq;
+        sp.seq = seq;
+        let rec = bilbo_recording::SetpointRecord::from(&sp);
+        let json = serde_json::to_string(&rec).unwrap();
+        let back: bilbo_recording::SetpointRecord = serde_json::from_str(&json).unwrap();
+        let w = back.to_wire(&[]);
+        proptest::prop_assert_eq!(w.seq, seq);
+        proptest::prop_assert!(same_all(&w.q, &q) && same_all(&w.dq, &dq), "{} -> {:?}", json, w);
+    }
+}
