@@ -25,6 +25,8 @@ pub struct BilboConfig {
     pub bags: Vec<bilbo_metrics::BagProfile>,
     /// The control daemon: real-time threads and supervision bounds.
     pub control: ControlConfig,
+    /// Episodes: action budgets, targets, the refinement step, settling.
+    pub episode: bilbo_episode::EpisodeSettings,
 }
 
 /// bilbo-control's real-time threads and supervision.

@@ -37,6 +37,13 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
     positive(l.rest_velocity, "limits.rest_velocity")?;
     positive(l.rest_acceleration, "limits.rest_acceleration")?;
 
+    if let Err(e) = c.episode.validate() {
+        return Err(Invalid {
+            key: "episode".into(),
+            expected: e.to_string(),
+        });
+    }
+
     let k = &c.control;
     check(
         (0..=99).contains(&k.rt_priority),

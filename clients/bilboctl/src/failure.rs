@@ -9,6 +9,8 @@ pub enum Failure {
     Input(String),
     /// Understood, but the result is negative (exit 1).
     Negative(String),
+    /// The stack is not there or did not answer (exit 3).
+    Unavailable(String),
 }
 
 impl Failure {
@@ -17,6 +19,7 @@ impl Failure {
         match self {
             Failure::Input(_) => ExitCode::from(2),
             Failure::Negative(_) => ExitCode::from(1),
+            Failure::Unavailable(_) => ExitCode::from(3),
         }
     }
 }
@@ -24,7 +27,7 @@ impl Failure {
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Failure::Input(m) | Failure::Negative(m) => f.write_str(m),
+            Failure::Input(m) | Failure::Negative(m) | Failure::Unavailable(m) => f.write_str(m),
         }
     }
 }

@@ -1,13 +1,21 @@
 //! `bilboctl`: the operator's command-line tool. Each subcommand is a thin shell over a library.
 //!
 //! Exit codes: 0 success; 1 the request was understood but its result is negative (a trajectory
-//! violates a limit, a plan cannot be made executable); 2 bad input (arguments, files, config).
+//! violates a limit, a plan cannot be made executable, a command was rejected, an episode did not
+//! succeed); 2 bad input (arguments, files, config); 3 the stack is not there or did not answer.
 
 mod cmd_config;
+mod cmd_demo;
+mod cmd_episode;
 mod cmd_metrics;
 mod cmd_plan;
+mod cmd_status;
+mod cmd_up;
 mod cmd_verify;
+mod cmd_watch;
 mod failure;
+mod procs;
+mod stack;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -43,6 +51,20 @@ enum Command {
     Config(cmd_config::ConfigCmd),
     /// Bag metrics of one marker frame.
     Metrics(cmd_metrics::MetricsArgs),
+    /// The simulated bag-opening demo: a private stack, one BILBO episode, a record, a summary.
+    Demo(cmd_demo::DemoArgs),
+    /// Start a whole stack in the foreground and supervise it.
+    Up(cmd_up::UpArgs),
+    /// Stop the stack `up` started.
+    Down(cmd_up::DownArgs),
+    /// Start, abort or query an episode.
+    Episode(cmd_episode::EpisodeArgs),
+    /// Stream the newest trajectory on the trajectory service (operator-planned motions).
+    Execute(cmd_episode::ExecuteArgs),
+    /// The control daemon's status: arm loops, latencies, faults.
+    Status(cmd_status::StatusArgs),
+    /// A live view of the episode.
+    Watch(cmd_watch::WatchArgs),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +74,13 @@ fn main() -> ExitCode {
         Command::Verify(a) => cmd_verify::run(a),
         Command::Config(a) => cmd_config::run(a),
         Command::Metrics(a) => cmd_metrics::run(a),
+        Command::Demo(a) => cmd_demo::run(a),
+        Command::Up(a) => cmd_up::run_up(a),
+        Command::Down(a) => cmd_up::run_down(a),
+        Command::Episode(a) => cmd_episode::run(a),
+        Command::Execute(a) => cmd_episode::run_execute(a),
+        Command::Status(a) => cmd_status::run(a),
+        Command::Watch(a) => cmd_watch::run(a),
     };
     match result {
         Ok(code) => code,

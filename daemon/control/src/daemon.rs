@@ -21,16 +21,19 @@ use bilbo_process::{HeartbeatSender, PeerWatch, Termination, create_node, monoto
 use bilbo_shm_types::open::{self, Blackboard, EpisodeService, TrajectoryService};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
-    Arm, BimanualSample, CommandCode, ControlStatus, EpisodeCommand, EpisodePhase, EpisodeReply,
-    EpisodeStage, EventKind, HealthStatus, LoopMode, MAX_TRAJECTORY_SAMPLES, ProcessKind,
-    ReplyStatus, RobotModelCode, ServiceNames, TrajectoryHeader, qos, validate_trajectory,
+    Arm, BimanualSample, CommandCode, ControlStatus, EpisodeCommand, EpisodeReply, EpisodeStage,
+    EventKind, HealthStatus, LoopMode, MAX_TRAJECTORY_SAMPLES, ProcessKind, ReplyStatus,
+    RobotModelCode, ServiceNames, TrajectoryHeader, qos, validate_trajectory,
 };
 use iceoryx2::node::Node;
+use iceoryx2::port::client::Client;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::writer::EntryHandleMut;
 use iceoryx2::prelude::ipc;
+
+mod episode_run;
 
 use crate::arm_thread::{self, ArmThreadConfig};
 use crate::handoff::{Commanded, PlanBuffer, RtCommand, RtEvent, Shared};
@@ -113,6 +116,25 @@ pub struct Daemon {
     last_cycles: [u64; 2],
     ready: bool,
     epoch_ns: u64,
+    run: Option<episode_run::EpisodeRun>,
+    ended: Option<episode_run::Ended>,
+    episode_seq: u64,
+    request_seq: u64,
+    _plan_service: Option<open::PlanService<ipc::Service>>,
+    planner_client: Option<
+        Client<ipc::Service, bilbo_shm_types::PlanRequest, (), bilbo_shm_types::PlanReply, ()>,
+    >,
+    _settled_service: Option<open::SettledService<ipc::Service>>,
+    settled_client: Option<
+        Client<
+            ipc::Service,
+            bilbo_shm_types::SettledRequest,
+            (),
+            bilbo_shm_types::SettledReply,
+            (),
+        >,
+    >,
+    gripper_frames: Option<bilbo_planner::moves::GripperFrames>,
     _dma: Option<CpuDmaLatency>,
 }
 
@@ -230,6 +252,44 @@ impl Daemon {
             ],
         )?;
 
+        // Episodes need the planner and perception; the daemon runs without them (it then
+        // refuses episodes with the reason).
+        let (plan_service, planner_client) = match open::plan(&node, names) {
+            Ok(svc) => match svc.client_builder().create() {
+                Ok(c) => (Some(svc), Some(c)),
+                Err(e) => {
+                    tracing::warn!("plan client: {e:?}");
+                    (Some(svc), None)
+                }
+            },
+            Err(e) => {
+                tracing::warn!("{e}");
+                (None, None)
+            }
+        };
+        let (settled_service, settled_client) = match open::settled(&node, names) {
+            Ok(svc) => match svc.client_builder().create() {
+                Ok(c) => (Some(svc), Some(c)),
+                Err(e) => {
+                    tracing::warn!("settled client: {e:?}");
+                    (Some(svc), None)
+                }
+            },
+            Err(e) => {
+                tracing::warn!("{e}");
+                (None, None)
+            }
+        };
+        let gripper_frames = match bilbo_planner::moves::GripperFrames::from_config(c) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                tracing::warn!(
+                    "gripper frames: {e} (episodes cannot measure the gripper distance)"
+                );
+                None
+            }
+        };
+
         let bounds = SupervisorBounds {
             max_arm_state_age_ns: k.max_arm_state_age_ms * 1_000_000,
             max_planner_age_ns: None,
@@ -314,6 +374,15 @@ impl Daemon {
             last_cycles: [0, 0],
             ready: false,
             epoch_ns,
+            run: None,
+            ended: None,
+            episode_seq: 0,
+            request_seq: 0,
+            _plan_service: plan_service,
+            planner_client,
+            _settled_service: settled_service,
+            settled_client,
+            gripper_frames,
             _dma: dma,
             options,
         })
@@ -382,6 +451,7 @@ impl Daemon {
             self.receive_trajectories(now);
             self.serve_commands(now);
             self.supervise(now);
+            self.step_episode(now);
             if !self.ready
                 && self
                     .shared
@@ -537,6 +607,9 @@ impl Daemon {
             let reply = match cmd.validate() {
                 Err(e) => self.reject(request_id, &format!("invalid command: {e}")),
                 Ok(()) => match cmd.command() {
+                    Ok(CommandCode::Execute) if self.run.is_some() => {
+                        self.reject(request_id, "refused: an episode is running")
+                    }
                     Ok(CommandCode::Execute) => match self.receive_then_execute(now) {
                         Ok(msg) => self.accept(request_id, &msg),
                         Err(msg) => {
@@ -549,13 +622,14 @@ impl Daemon {
                     Ok(CommandCode::Abort) => {
                         self.shared.stop_requested.store(true, Ordering::Relaxed);
                         self.clear_since_ns = None;
+                        self.abort_episode("aborted by the operator", now);
                         self.accept(request_id, "aborting: both arms stop together")
                     }
                     Ok(CommandCode::Status) => self.accept(request_id, &self.status_line()),
-                    Ok(CommandCode::Start) => self.reject(
-                        request_id,
-                        "episodes are not available in this build of bilbo-control yet",
-                    ),
+                    Ok(CommandCode::Start) => match self.start_episode(&cmd, now) {
+                        Ok(msg) => self.accept(request_id, &msg),
+                        Err(msg) => self.reject(request_id, &msg),
+                    },
                     Err(e) => self.reject(request_id, &e.to_string()),
                 },
             };
@@ -566,25 +640,27 @@ impl Daemon {
     }
 
     fn accept(&self, request_id: u64, msg: &str) -> EpisodeReply {
+        let (phase, stage, id, actions, _) = self.episode_report();
         wire::reply(
             request_id,
             ReplyStatus::Accepted,
-            EpisodePhase::Idle,
-            EpisodeStage::NotRunning,
-            0,
-            0,
+            phase,
+            stage,
+            id,
+            actions,
             msg,
         )
     }
 
     fn reject(&self, request_id: u64, msg: &str) -> EpisodeReply {
+        let (phase, stage, id, actions, _) = self.episode_report();
         wire::reply(
             request_id,
             ReplyStatus::Rejected,
-            EpisodePhase::Idle,
-            EpisodeStage::NotRunning,
-            0,
-            0,
+            phase,
+            stage,
+            id,
+            actions,
             msg,
         )
     }
@@ -797,6 +873,7 @@ impl Daemon {
                 self.clear_since_ns = None;
                 let msg = format!("stopping both arms: {reason}");
                 self.fault(&msg, now);
+                self.abort_episode(&msg, now);
             }
         }
         // Clearing: the cause is gone and both arms have held for FAULT_CLEAR_NS.
@@ -889,8 +966,9 @@ impl Daemon {
                 .as_ref()
                 .map_or(0, |s| s.wakeup_latency.p99_ns / 1000)
         };
+        let (_, _, _, _, episode) = self.episode_report();
         format!(
-            "left {} right {} | p99 {}/{} us | accepted {} rejected {}{}",
+            "{episode} | left {} right {} | p99 {}/{} us | accepted {} rejected {}{}",
             a[0].mode().name(),
             a[1].mode().name(),
             p99(0),

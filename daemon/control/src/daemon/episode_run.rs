@@ -1,0 +1,573 @@
+//! Running one episode from the supervisor thread: the [`bilbo_episode::Episode`] decides, this
+//! code asks the planner for each action's motion, streams it through the same acceptance as
+//! every trajectory, waits for the arms to come to rest and the bag to settle, asks perception
+//! for the settled metrics, and feeds them back — publishing an event at every step.
+//!
+//! Nothing here blocks: every stage polls its request or its condition once per supervisor
+//! cycle, with a deadline, so a dead planner or perception ends the episode with a clear reason
+//! (and the supervisor's heartbeat bounds stop the arms if they were moving).
+
+use std::sync::atomic::Ordering;
+
+use bilbo_episode::{Action, Episode, Mode, Observation, Outcome, Step};
+use bilbo_shm_types::{
+    BagMetricsMsg, EpisodeCommand, EpisodeMode, EpisodePhase, EpisodeStage, EventKind,
+    InitialState, LoopMode, MethodCode, Metric, Name, PlanKind, PlanReply, PlanRequest, PlanStatus,
+    SettledReply, SettledRequest, SettledStatus,
+};
+use iceoryx2::pending_response::PendingResponse;
+use iceoryx2::prelude::ipc;
+
+use super::Daemon;
+use crate::wire;
+
+/// How long the planner may take for one motion (the first Opt-DMP plan of a method is the
+/// longest: a few seconds in a debug build).
+const PLAN_TIMEOUT_NS: u64 = 60_000_000_000;
+/// How long perception may take to have the settled frames.
+const SETTLED_TIMEOUT_NS: u64 = 10_000_000_000;
+/// Between two settled requests while perception has not enough frames yet.
+const SETTLED_RETRY_NS: u64 = 50_000_000;
+/// A motion may run this much longer than its duration before the episode gives up on it.
+const MOTION_GRACE_NS: u64 = 10_000_000_000;
+
+type PlanPending = PendingResponse<ipc::Service, PlanRequest, (), PlanReply, ()>;
+type SettledPending = PendingResponse<ipc::Service, SettledRequest, (), SettledReply, ()>;
+
+/// Where an episode is.
+enum Stage {
+    /// Measure the bag before deciding (the first observation, and after every motion).
+    Settling { until_ns: u64 },
+    /// Waiting for perception's settled metrics.
+    Measuring {
+        pending: Option<SettledPending>,
+        since_ns: u64,
+        next_try_ns: u64,
+        deadline_ns: u64,
+    },
+    /// Waiting for the planner.
+    Planning {
+        pending: PlanPending,
+        request_id: u64,
+        deadline_ns: u64,
+    },
+    /// The plan's trajectory is streaming.
+    Moving { plan_id: u64, deadline_ns: u64 },
+}
+
+/// The episode being run.
+pub(super) struct EpisodeRun {
+    pub(super) id: u64,
+    pub(super) episode: Episode,
+    bag: Name,
+    method: MethodCode,
+    stage: Stage,
+    action: Option<Action>,
+    range: (f64, f64),
+    last_metrics: Option<BagMetricsMsg>,
+}
+
+/// How the last episode ended (for `status`).
+#[derive(Debug, Clone)]
+pub(super) struct Ended {
+    pub(super) id: u64,
+    pub(super) phase: EpisodePhase,
+    pub(super) actions: u32,
+    pub(super) text: String,
+}
+
+fn mode_of(m: EpisodeMode) -> Mode {
+    match m {
+        EpisodeMode::DynamicOnly => Mode::DynamicOnly,
+        EpisodeMode::RefinementOnly => Mode::RefineOnly,
+        EpisodeMode::Bilbo => Mode::Bilbo,
+    }
+}
+
+fn stage_code(run: &EpisodeRun) -> EpisodeStage {
+    match run.episode.stage() {
+        bilbo_episode::Stage::Dynamic => EpisodeStage::Dynamic,
+        bilbo_episode::Stage::Refinement => EpisodeStage::Refinement,
+    }
+}
+
+impl Daemon {
+    /// `episode start`: checks, then the first observation.
+    pub(super) fn start_episode(
+        &mut self,
+        cmd: &EpisodeCommand,
+        now: u64,
+    ) -> Result<String, String> {
+        if self.run.is_some() {
+            return Err("refused: an episode is already running".into());
+        }
+        if let Some(reason) = self.supervisor.latched() {
+            return Err(format!("refused: a fault is latched ({reason})"));
+        }
+        for arm in bilbo_shm_types::Arm::BOTH {
+            let mode = self.shared.arms[arm.index()].mode();
+            if mode != LoopMode::Holding {
+                return Err(format!(
+                    "refused: the {} arm is {}",
+                    arm.name(),
+                    mode.name()
+                ));
+            }
+        }
+        let bag_name = cmd.bag.as_str().unwrap_or_default().to_owned();
+        let bag = self.options.config.bag(&bag_name).ok_or_else(|| {
+            format!(
+                "refused: unknown bag {bag_name:?}; known: {}",
+                self.options.config.bag_names().join(", ")
+            )
+        })?;
+        let mode = EpisodeMode::decode(
+            cmd.mode,
+            bilbo_shm_types::Field::new("EpisodeCommand", "mode"),
+        )
+        .map_err(|e| e.to_string())?;
+        let method = MethodCode::decode(
+            cmd.method,
+            bilbo_shm_types::Field::new("EpisodeCommand", "method"),
+        )
+        .map_err(|e| e.to_string())?;
+        let state = InitialState::decode(
+            cmd.state,
+            bilbo_shm_types::Field::new("EpisodeCommand", "state"),
+        )
+        .map_err(|e| e.to_string())?;
+        // The gripper distances a bag allows: the rim (perimeter 2w) held flat is w apart less
+        // the fingers' clearance; closer than 0.4 w the grippers crush it (the surrogate's range).
+        let range = (0.4 * bag.width_m, bag.width_m - 0.02);
+        let episode = Episode::new(mode_of(mode), &self.options.config.episode, range)
+            .map_err(|e| format!("refused: {e}"))?;
+        if self.planner_client.is_none() || self.settled_client.is_none() {
+            return Err("refused: the planner or perception services could not be opened".into());
+        }
+        self.episode_seq += 1;
+        let id = self.episode_seq;
+        let mut run = EpisodeRun {
+            id,
+            episode,
+            bag: cmd.bag,
+            method: if method == MethodCode::Linear {
+                MethodCode::Opt
+            } else {
+                method
+            },
+            stage: Stage::Settling { until_ns: now },
+            action: None,
+            range,
+            last_metrics: None,
+        };
+        let msg = format!(
+            "episode {id} started: bag {bag_name}, {} state, {} mode, {} method",
+            state.name(),
+            mode.name(),
+            method.name()
+        );
+        self.bounds.max_planner_age_ns =
+            Some(self.options.config.control.max_planner_age_ms * 1_000_000);
+        self.bounds.max_perception_age_ns =
+            Some(self.options.config.control.max_perception_age_ms * 1_000_000);
+        self.supervisor.set_bounds(self.bounds);
+        run.stage = Stage::Settling { until_ns: now };
+        self.run = Some(run);
+        self.episode_event(EventKind::EpisodeStarted, None, &msg, now);
+        tracing::info!("{msg}");
+        Ok(msg)
+    }
+
+    /// Ends the running episode.
+    pub(super) fn end_episode(&mut self, phase: EpisodePhase, why: &str, now: u64) {
+        let Some(run) = self.run.take() else {
+            return;
+        };
+        let kind = match phase {
+            EpisodePhase::Succeeded => EventKind::EpisodeSucceeded,
+            EpisodePhase::Failed => EventKind::EpisodeFailed,
+            _ => EventKind::EpisodeAborted,
+        };
+        let text = format!(
+            "episode {} {}: {why} ({} actions)",
+            run.id,
+            phase.name(),
+            run.episode.actions_done()
+        );
+        self.ended = Some(Ended {
+            id: run.id,
+            phase,
+            actions: run.episode.actions_done(),
+            text: text.clone(),
+        });
+        self.bounds.max_planner_age_ns = None;
+        self.bounds.max_perception_age_ns = None;
+        self.supervisor.set_bounds(self.bounds);
+        self.event_for(&run, kind, run.last_metrics.as_ref(), &text, now);
+        tracing::info!("{text}");
+    }
+
+    /// Aborts the running episode (operator or fault): the arms are being stopped by the caller.
+    pub(super) fn abort_episode(&mut self, why: &str, now: u64) {
+        if self.run.is_some() {
+            self.end_episode(EpisodePhase::Aborted, why, now);
+        }
+    }
+
+    fn episode_event(
+        &mut self,
+        kind: EventKind,
+        metrics: Option<&BagMetricsMsg>,
+        msg: &str,
+        now: u64,
+    ) {
+        if let Some(run) = self.run.take() {
+            self.event_for(&run, kind, metrics, msg, now);
+            self.run = Some(run);
+        }
+    }
+
+    fn event_for(
+        &mut self,
+        run: &EpisodeRun,
+        kind: EventKind,
+        metrics: Option<&BagMetricsMsg>,
+        msg: &str,
+        now: u64,
+    ) {
+        self.event_seq += 1;
+        let ev = wire::event(
+            self.event_seq,
+            now,
+            kind,
+            stage_code(run),
+            run.id,
+            run.episode.actions_done(),
+            metrics,
+            msg,
+        );
+        if let Err(e) = self.events.send_copy(ev) {
+            tracing::warn!("event not published: {e:?}");
+        }
+    }
+
+    /// One supervisor cycle of the running episode.
+    pub(super) fn step_episode(&mut self, now: u64) {
+        let Some(mut run) = self.run.take() else {
+            return;
+        };
+        let next = self.advance(&mut run, now);
+        self.run = Some(run);
+        if let Some((phase, why)) = next {
+            self.end_episode(phase, &why, now);
+        }
+    }
+
+    /// Moves `run` on; `Some` ends the episode.
+    fn advance(&mut self, run: &mut EpisodeRun, now: u64) -> Option<(EpisodePhase, String)> {
+        match &mut run.stage {
+            Stage::Settling { until_ns } => {
+                if now >= *until_ns {
+                    run.stage = Stage::Measuring {
+                        pending: None,
+                        since_ns: *until_ns,
+                        next_try_ns: now,
+                        deadline_ns: now + SETTLED_TIMEOUT_NS,
+                    };
+                }
+                None
+            }
+            Stage::Measuring {
+                pending,
+                since_ns,
+                next_try_ns,
+                deadline_ns,
+            } => {
+                if now > *deadline_ns {
+                    return Some((
+                        EpisodePhase::Aborted,
+                        "perception gave no settled metrics in time".into(),
+                    ));
+                }
+                if let Some(p) = pending.as_ref() {
+                    match p.receive() {
+                        Ok(Some(r)) => {
+                            let reply = *r.payload();
+                            *pending = None;
+                            match reply.validate().and_then(|()| reply.status()) {
+                                Ok(SettledStatus::Ready) => {
+                                    let metrics = reply.metrics;
+                                    return self.decide(run, metrics, now);
+                                }
+                                Ok(SettledStatus::NotEnoughFrames) => {
+                                    *next_try_ns = now + SETTLED_RETRY_NS;
+                                }
+                                Ok(SettledStatus::Failed) => {
+                                    *next_try_ns = now + SETTLED_RETRY_NS;
+                                }
+                                Err(e) => {
+                                    tracing::warn!("invalid settled reply: {e}");
+                                    *next_try_ns = now + SETTLED_RETRY_NS;
+                                }
+                            }
+                        }
+                        Ok(None) => {}
+                        Err(e) => {
+                            tracing::warn!("settled receive: {e:?}");
+                            *pending = None;
+                        }
+                    }
+                    return None;
+                }
+                if now >= *next_try_ns
+                    && let Some(client) = &self.settled_client
+                {
+                    self.request_seq += 1;
+                    let frames = self.options.config.episode.settled_frames;
+                    let req = SettledRequest::new(self.request_seq, frames, *since_ns);
+                    match client.send_copy(req) {
+                        Ok(p) => *pending = Some(p),
+                        Err(e) => {
+                            tracing::warn!("settled request: {e:?}");
+                            *next_try_ns = now + SETTLED_RETRY_NS;
+                        }
+                    }
+                }
+                None
+            }
+            Stage::Planning {
+                pending,
+                request_id,
+                deadline_ns,
+            } => {
+                if now > *deadline_ns {
+                    return Some((
+                        EpisodePhase::Aborted,
+                        "the planner did not answer in time".into(),
+                    ));
+                }
+                let reply = match pending.receive() {
+                    Ok(Some(r)) => *r.payload(),
+                    Ok(None) => return None,
+                    Err(e) => {
+                        return Some((EpisodePhase::Aborted, format!("planner reply: {e:?}")));
+                    }
+                };
+                if let Err(e) = reply.validate() {
+                    return Some((EpisodePhase::Aborted, format!("invalid planner reply: {e}")));
+                }
+                if reply.request_id != *request_id {
+                    return None;
+                }
+                if reply.status() != Ok(PlanStatus::Planned) {
+                    let why = reply.error.as_str().unwrap_or("no reason given").to_owned();
+                    return Some((
+                        EpisodePhase::Aborted,
+                        format!("the planner could not plan: {why}"),
+                    ));
+                }
+                // The planner publishes before it replies: the trajectory is there.
+                self.receive_trajectories(now);
+                let matches = self.newest.as_ref().is_some_and(|rx| {
+                    rx.header.plan_id == reply.plan_id && rx.header.request_id == *request_id
+                });
+                if !matches {
+                    return Some((
+                        EpisodePhase::Aborted,
+                        format!(
+                            "plan {} was announced but its trajectory did not arrive",
+                            reply.plan_id
+                        ),
+                    ));
+                }
+                match self.execute() {
+                    Ok(msg) => {
+                        let duration_ns = u64::from(reply.samples) * 1_000_000;
+                        let plan_id = reply.plan_id;
+                        self.event_for(run, EventKind::ActionStarted, None, &msg, now);
+                        run.stage = Stage::Moving {
+                            plan_id,
+                            deadline_ns: now + duration_ns + MOTION_GRACE_NS,
+                        };
+                        None
+                    }
+                    Err(msg) => {
+                        self.rejected += 1;
+                        Some((EpisodePhase::Aborted, msg))
+                    }
+                }
+            }
+            Stage::Moving {
+                plan_id,
+                deadline_ns,
+            } => {
+                let done = self.shared.arms.iter().all(|a| {
+                    a.finished_plan_id.load(Ordering::Relaxed) == *plan_id
+                        && a.mode() == LoopMode::Holding
+                });
+                if done {
+                    let msg = format!(
+                        "action {} done (plan {plan_id})",
+                        run.episode.actions_done() + 1
+                    );
+                    self.event_for(run, EventKind::ActionFinished, None, &msg, now);
+                    let settle = (self.options.config.episode.settle_time_s * 1e9) as u64;
+                    run.stage = Stage::Settling {
+                        until_ns: now + settle,
+                    };
+                    return None;
+                }
+                let stopped = self.shared.stop_requested.load(Ordering::Relaxed);
+                if stopped {
+                    return Some((
+                        EpisodePhase::Aborted,
+                        "the arms were stopped during the motion".into(),
+                    ));
+                }
+                if now > *deadline_ns {
+                    return Some((
+                        EpisodePhase::Aborted,
+                        format!("plan {plan_id} did not finish"),
+                    ));
+                }
+                None
+            }
+        }
+    }
+
+    /// The settled metrics are in: decide the next step.
+    fn decide(
+        &mut self,
+        run: &mut EpisodeRun,
+        metrics: BagMetricsMsg,
+        now: u64,
+    ) -> Option<(EpisodePhase, String)> {
+        run.last_metrics = Some(metrics);
+        let distance = match (
+            self.commanded(bilbo_shm_types::Arm::Left),
+            self.commanded(bilbo_shm_types::Arm::Right),
+            &self.gripper_frames,
+        ) {
+            (Ok(l), Ok(r), Some(frames)) => frames.distance_m(&l.q, &r.q),
+            _ => {
+                return Some((
+                    EpisodePhase::Aborted,
+                    "no commanded state or frames to measure the gripper distance".into(),
+                ));
+            }
+        };
+        // The rim is held at the range's end when the arms are beyond it (the fling's end pose
+        // can be); the decision is taken on the distance the bag sees, and the event says so.
+        let seen = distance.clamp(run.range.0, run.range.1);
+        let obs = Observation {
+            area_ratio: metrics.get(Metric::AreaRatio),
+            volume_ratio: metrics.get(Metric::VolumeRatio),
+            elongation: metrics.get(Metric::Elongation),
+            gripper_distance_m: seen,
+        };
+        self.event_for(
+            run,
+            EventKind::MetricsMeasured,
+            Some(&metrics),
+            &format!("settled metrics, gripper distance {distance:.3} m"),
+            now,
+        );
+        let step = run.episode.decide(&obs);
+        let text = run
+            .episode
+            .decisions()
+            .last()
+            .map_or_else(|| format!("{step:?}"), ToString::to_string);
+        self.event_for(run, EventKind::Decision, Some(&metrics), &text, now);
+        match step {
+            Step::Done(outcome) => {
+                let phase = match outcome {
+                    Outcome::Succeeded => EpisodePhase::Succeeded,
+                    _ => EpisodePhase::Failed,
+                };
+                Some((phase, outcome.name().to_owned()))
+            }
+            Step::Act { action, reason } => {
+                if matches!(reason, bilbo_episode::Reason::Reversal) {
+                    self.event_for(run, EventKind::ActionReversed, Some(&metrics), &text, now);
+                }
+                run.action = Some(action);
+                let (kind, method, step_m) = match action {
+                    Action::Fling => (PlanKind::DynamicPrimitive, run.method, 0.0),
+                    Action::Refine { delta_m } => {
+                        (PlanKind::RefinementStep, MethodCode::Linear, delta_m)
+                    }
+                };
+                let start = match (
+                    self.commanded(bilbo_shm_types::Arm::Left),
+                    self.commanded(bilbo_shm_types::Arm::Right),
+                ) {
+                    (Ok(l), Ok(r)) => [l.q, r.q],
+                    _ => return Some((EpisodePhase::Aborted, "no commanded state".into())),
+                };
+                self.request_seq += 1;
+                let request_id = self.request_seq;
+                let req = PlanRequest::new(request_id, kind, method, step_m, start, run.bag);
+                let Some(client) = &self.planner_client else {
+                    return Some((EpisodePhase::Aborted, "no planner client".into()));
+                };
+                match client.send_copy(req) {
+                    Ok(pending) => {
+                        self.event_for(
+                            run,
+                            EventKind::ActionPlanned,
+                            None,
+                            &format!("{action:?} requested (request {request_id})"),
+                            now,
+                        );
+                        run.stage = Stage::Planning {
+                            pending,
+                            request_id,
+                            deadline_ns: now + PLAN_TIMEOUT_NS,
+                        };
+                        None
+                    }
+                    Err(e) => Some((
+                        EpisodePhase::Aborted,
+                        format!("plan request not sent: {e:?}"),
+                    )),
+                }
+            }
+        }
+    }
+
+    /// The reply to `status` while or after an episode.
+    pub(super) fn episode_report(&self) -> (EpisodePhase, EpisodeStage, u64, u32, String) {
+        if let Some(run) = &self.run {
+            let stage = match &run.stage {
+                Stage::Settling { .. } => "settling",
+                Stage::Measuring { .. } => "measuring",
+                Stage::Planning { .. } => "planning",
+                Stage::Moving { .. } => "moving",
+            };
+            return (
+                EpisodePhase::Running,
+                stage_code(run),
+                run.id,
+                run.episode.actions_done(),
+                format!("episode {} running: {stage}", run.id),
+            );
+        }
+        match &self.ended {
+            Some(e) => (
+                e.phase,
+                EpisodeStage::NotRunning,
+                e.id,
+                e.actions,
+                e.text.clone(),
+            ),
+            None => (
+                EpisodePhase::Idle,
+                EpisodeStage::NotRunning,
+                0,
+                0,
+                "no episode yet".into(),
+            ),
+        }
+    }
+}
