@@ -59,6 +59,8 @@ pub struct ControlConfig {
     pub stop_jerk_fraction: f64,
     /// How long the arm threads wait for their bilbo-arm's first state at start (ms).
     pub arm_wait_ms: u64,
+    /// Where each episode's MCAP recording is written (created if missing).
+    pub recording_dir: String,
 }
 
 /// Inverse kinematics of a demonstration's hand path.

@@ -96,11 +96,13 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::Input(format!("--out {}: {e}", out.display())))?;
     let domain = format!("bilbo_demo{}_", std::process::id());
+    let mut overrides = a.overrides.clone();
+    overrides.push(format!("control.recording_dir={}", out.display()));
     let stack_args = StackArgs {
         domain: Some(domain.clone()),
         prefix: "bilbo".into(),
         config: a.config.clone(),
-        overrides: a.overrides.clone(),
+        overrides: overrides.clone(),
     };
     let config = stack_args.load_config().map_err(Failure::Input)?.config;
     let stop = Termination::register().map_err(Failure::Input)?;
@@ -114,7 +116,7 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         domain: Some(domain.clone()),
         prefix: "bilbo".into(),
         config: a.config.clone(),
-        overrides: a.overrides.clone(),
+        overrides,
         bag: a.bag.clone(),
         state: "hard".into(),
         seed: a.seed,
@@ -219,6 +221,27 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         );
     }
     let phase = result?;
+    // The paper-style figures from the episode's recording.
+    let recordings: Vec<PathBuf> = std::fs::read_dir(&out)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+                .collect()
+        })
+        .unwrap_or_default();
+    if recordings.is_empty() {
+        eprintln!("bilboctl: no recording was written (see logs/control.log)");
+    } else {
+        match bilbo_recording::report::render(
+            &recordings,
+            &out.join("report"),
+            &bilbo_recording::report::ReportOptions::default(),
+        ) {
+            Ok(_) => println!("report in {}", out.join("report").display()),
+            Err(e) => eprintln!("bilboctl: report: {e}"),
+        }
+    }
     println!(
         "demo finished in {:.1} s: {} — events, summary and logs in {}",
         started.elapsed().as_secs_f64(),

@@ -9,6 +9,7 @@ mod cmd_demo;
 mod cmd_episode;
 mod cmd_metrics;
 mod cmd_plan;
+mod cmd_report;
 mod cmd_status;
 mod cmd_up;
 mod cmd_verify;
@@ -51,6 +52,8 @@ enum Command {
     Config(cmd_config::ConfigCmd),
     /// Bag metrics of one marker frame.
     Metrics(cmd_metrics::MetricsArgs),
+    /// Figures and a summary from episode recordings (MCAP).
+    Report(cmd_report::ReportArgs),
     /// The simulated bag-opening demo: a private stack, one BILBO episode, a record, a summary.
     Demo(cmd_demo::DemoArgs),
     /// Start a whole stack in the foreground and supervise it.
@@ -75,6 +78,7 @@ fn main() -> ExitCode {
         Command::Config(a) => cmd_config::run(a),
         Command::Metrics(a) => cmd_metrics::run(a),
         Command::Demo(a) => cmd_demo::run(a),
+        Command::Report(a) => cmd_report::run(a),
         Command::Up(a) => cmd_up::run_up(a),
         Command::Down(a) => cmd_up::run_down(a),
         Command::Episode(a) => cmd_episode::run(a),

@@ -135,6 +135,9 @@ pub struct Daemon {
         >,
     >,
     gripper_frames: Option<bilbo_planner::moves::GripperFrames>,
+    recorder: Option<episode_run::Recording>,
+    metrics_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::BagMetricsMsg, ()>>,
+    markers_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::MarkerFrame, ()>>,
     _dma: Option<CpuDmaLatency>,
 }
 
@@ -290,6 +293,14 @@ impl Daemon {
             }
         };
 
+        // What perception sees and computes, for the recording.
+        let metrics_sub = open::bag_metrics(&node, names)
+            .ok()
+            .and_then(|svc| svc.subscriber_builder().create().ok());
+        let markers_sub = open::markers(&node, names)
+            .ok()
+            .and_then(|svc| svc.subscriber_builder().create().ok());
+
         let bounds = SupervisorBounds {
             max_arm_state_age_ns: k.max_arm_state_age_ms * 1_000_000,
             max_planner_age_ns: None,
@@ -383,6 +394,9 @@ impl Daemon {
             _settled_service: settled_service,
             settled_client,
             gripper_frames,
+            recorder: None,
+            metrics_sub,
+            markers_sub,
             _dma: dma,
             options,
         })
@@ -452,6 +466,7 @@ impl Daemon {
             self.serve_commands(now);
             self.supervise(now);
             self.step_episode(now);
+            self.record_perception(now);
             if !self.ready
                 && self
                     .shared
@@ -478,9 +493,11 @@ impl Daemon {
             while let Some(s) = a.stats.pop() {
                 self.stats[i] = Some(s);
             }
-            while a.records.pop().is_some() {
-                // The recorder consumes these (bilbo-recording); without one they are dropped
-                // here, after the counters in ArmShared already saw them.
+            while let Some(r) = a.records.pop() {
+                // Outside an episode nothing is recorded (the counters in ArmShared saw it).
+                if let Some(rec) = &mut self.recorder {
+                    rec.tick(arm, &r);
+                }
             }
             let mut events = Vec::new();
             while let Some(e) = a.events.pop() {
@@ -528,6 +545,11 @@ impl Daemon {
     }
 
     fn publish_event(&mut self, kind: EventKind, episode_id: u64, msg: &str, now: u64) {
+        if kind == EventKind::Fault
+            && let Some(rec) = &mut self.recorder
+        {
+            rec.fault(now, msg);
+        }
         self.event_seq += 1;
         let ev = wire::event(
             self.event_seq,

@@ -31,6 +31,93 @@ const SETTLED_RETRY_NS: u64 = 50_000_000;
 /// A motion may run this much longer than its duration before the episode gives up on it.
 const MOTION_GRACE_NS: u64 = 10_000_000_000;
 
+/// The episode's MCAP recording (bilbo-recording): everything both arms received and reported,
+/// perception's frames and metrics, every event, decision, fault and plan, the config. Written
+/// from this (non-real-time) thread, flushed at least every 100 ms so a killed daemon leaves a
+/// readable file. A write error is logged once and ends the recording, never the episode.
+pub(super) struct Recording {
+    recorder: Option<bilbo_recording::Recorder<std::io::BufWriter<std::fs::File>>>,
+    pub(super) path: std::path::PathBuf,
+    episode_id: u64,
+}
+
+impl Recording {
+    fn write(
+        &mut self,
+        f: impl FnOnce(
+            &mut bilbo_recording::Recorder<std::io::BufWriter<std::fs::File>>,
+        ) -> Result<(), bilbo_recording::RecordError>,
+    ) {
+        if let Some(r) = &mut self.recorder
+            && let Err(e) = f(r)
+        {
+            tracing::error!("recording {} stopped: {e}", self.path.display());
+            self.recorder = None;
+        }
+    }
+
+    /// One arm tick.
+    pub(super) fn tick(&mut self, arm: bilbo_shm_types::Arm, r: &crate::handoff::TickRecord) {
+        if let Some(sp) = &r.setpoint {
+            self.write(|rec| rec.setpoint(arm, sp));
+        }
+        if let Some(st) = &r.arm_state {
+            self.write(|rec| rec.arm_state(arm, st));
+        }
+    }
+
+    /// A fault.
+    pub(super) fn fault(&mut self, t_ns: u64, msg: &str) {
+        let f = bilbo_recording::Fault {
+            t_ns,
+            episode_id: Some(self.episode_id),
+            source: "bilbo-control".into(),
+            code: "fault".into(),
+            message: msg.to_owned(),
+            action: "both arms stopped".into(),
+        };
+        self.write(|rec| rec.fault(&f));
+    }
+
+    /// Perception's output.
+    pub(super) fn metrics(&mut self, m: &BagMetricsMsg) {
+        self.write(|rec| rec.bag_metrics(m));
+    }
+
+    /// A marker frame.
+    pub(super) fn markers(&mut self, f: &bilbo_shm_types::MarkerFrame) {
+        self.write(|rec| rec.markers(f));
+    }
+
+    fn event(&mut self, e: &bilbo_shm_types::EpisodeEvent) {
+        self.write(|rec| rec.episode_event(e));
+    }
+
+    fn flush_if_due(&mut self, now: u64) {
+        self.write(|rec| rec.flush_if_due(now).map(|_| ()));
+    }
+
+    fn finish(mut self) -> Option<std::path::PathBuf> {
+        let r = self.recorder.take()?;
+        match r.finish() {
+            Ok(_) => Some(self.path),
+            Err(e) => {
+                tracing::error!("recording {}: {e}", self.path.display());
+                None
+            }
+        }
+    }
+}
+
+fn observation_record(o: &Observation) -> bilbo_recording::Observation {
+    bilbo_recording::Observation {
+        area_ratio: o.area_ratio,
+        volume_ratio: o.volume_ratio,
+        elongation: o.elongation,
+        gripper_distance_m: Some(o.gripper_distance_m),
+    }
+}
+
 type PlanPending = PendingResponse<ipc::Service, PlanRequest, (), PlanReply, ()>;
 type SettledPending = PendingResponse<ipc::Service, SettledRequest, (), SettledReply, ()>;
 
@@ -65,6 +152,7 @@ pub(super) struct EpisodeRun {
     action: Option<Action>,
     range: (f64, f64),
     last_metrics: Option<BagMetricsMsg>,
+    last_observation: Option<Observation>,
 }
 
 /// How the last episode ended (for `status`).
@@ -159,7 +247,59 @@ impl Daemon {
             action: None,
             range,
             last_metrics: None,
+            last_observation: None,
         };
+        // The recording starts with the episode.
+        let dir = std::path::PathBuf::from(&self.options.config.control.recording_dir);
+        let path = dir.join(format!(
+            "episode-{id}-{bag_name}-{}-{}-{}.mcap",
+            state.name(),
+            mode.name(),
+            method.name()
+        ));
+        let e = &self.options.config.episode;
+        let info = bilbo_recording::EpisodeInfo::new(
+            id,
+            mode,
+            &bag_name,
+            state,
+            method,
+            mode_of(mode).budget(e),
+            bilbo_recording::Targets {
+                open_area_ratio: e.open_area_ratio,
+                open_volume_ratio: e.open_volume_ratio,
+                elongation_tolerance: e.elongation_tolerance,
+            },
+            now,
+        );
+        let recorder = std::fs::create_dir_all(&dir)
+            .map_err(|e| e.to_string())
+            .and_then(|()| {
+                bilbo_recording::Recorder::create(
+                    &path,
+                    &info,
+                    &self.options.config,
+                    bilbo_recording::RecorderOptions::default(),
+                    now,
+                )
+                .map_err(|e| e.to_string())
+            });
+        match recorder {
+            Ok(r) => {
+                self.recorder = Some(Recording {
+                    recorder: Some(r),
+                    path: path.clone(),
+                    episode_id: id,
+                });
+            }
+            Err(e) => {
+                return Err(format!(
+                    "refused: the recording {} cannot be written: {e} (nothing is lost: no \
+                     episode runs unrecorded)",
+                    path.display()
+                ));
+            }
+        }
         let msg = format!(
             "episode {id} started: bag {bag_name}, {} state, {} mode, {} method",
             state.name(),
@@ -205,6 +345,24 @@ impl Daemon {
         self.supervisor.set_bounds(self.bounds);
         self.event_for(&run, kind, run.last_metrics.as_ref(), &text, now);
         tracing::info!("{text}");
+        if let Some(mut rec) = self.recorder.take() {
+            let outcome = bilbo_recording::Outcome {
+                t_ns: now,
+                episode_id: run.id,
+                result: match phase {
+                    EpisodePhase::Succeeded => bilbo_recording::OutcomeResult::Succeeded,
+                    EpisodePhase::Failed => bilbo_recording::OutcomeResult::Failed,
+                    _ => bilbo_recording::OutcomeResult::Aborted,
+                },
+                reason: why.to_owned(),
+                actions: run.episode.actions_done(),
+                final_observation: run.last_observation.as_ref().map(observation_record),
+            };
+            rec.write(|r| r.outcome(&outcome));
+            if let Some(path) = rec.finish() {
+                tracing::info!("episode {} recorded in {}", run.id, path.display());
+            }
+        }
     }
 
     /// Aborts the running episode (operator or fault): the arms are being stopped by the caller.
@@ -248,6 +406,34 @@ impl Daemon {
         );
         if let Err(e) = self.events.send_copy(ev) {
             tracing::warn!("event not published: {e:?}");
+        }
+        if let Some(rec) = &mut self.recorder {
+            rec.event(&ev);
+        }
+    }
+
+    /// Perception's frames and metrics into the recording, and its periodic flush.
+    pub(super) fn record_perception(&mut self, now: u64) {
+        if let Some(sub) = &self.metrics_sub {
+            while let Ok(Some(m)) = sub.receive() {
+                let m = *m.payload();
+                if m.validate().is_ok()
+                    && let Some(rec) = &mut self.recorder
+                {
+                    rec.metrics(&m);
+                }
+            }
+        }
+        if let Some(sub) = &self.markers_sub {
+            while let Ok(Some(f)) = sub.receive() {
+                let f = *f.payload();
+                if let Some(rec) = &mut self.recorder {
+                    rec.markers(&f);
+                }
+            }
+        }
+        if let Some(rec) = &mut self.recorder {
+            rec.flush_if_due(now);
         }
     }
 
@@ -380,8 +566,13 @@ impl Daemon {
                         ),
                     ));
                 }
+                let header = self.newest.as_ref().map(|rx| rx.header);
                 match self.execute() {
                     Ok(msg) => {
+                        if let (Some(h), Some(rec)) = (header, &mut self.recorder) {
+                            let p = bilbo_recording::PlanRecord::new(now, &h, None);
+                            rec.write(|r| r.plan(&p));
+                        }
                         let duration_ns = u64::from(reply.samples) * 1_000_000;
                         let plan_id = reply.plan_id;
                         self.event_for(run, EventKind::ActionStarted, None, &msg, now);
@@ -472,6 +663,7 @@ impl Daemon {
             &format!("settled metrics, gripper distance {distance:.3} m"),
             now,
         );
+        run.last_observation = Some(obs);
         let step = run.episode.decide(&obs);
         let text = run
             .episode
@@ -479,6 +671,37 @@ impl Daemon {
             .last()
             .map_or_else(|| format!("{step:?}"), ToString::to_string);
         self.event_for(run, EventKind::Decision, Some(&metrics), &text, now);
+        if let Some(rec) = &mut self.recorder {
+            let (action, delta_m) = match &step {
+                Step::Act {
+                    action: Action::Fling,
+                    ..
+                } => ("fling", None),
+                Step::Act {
+                    action: Action::Refine { delta_m },
+                    reason,
+                } => (
+                    if matches!(reason, bilbo_episode::Reason::Reversal) {
+                        "reverse"
+                    } else {
+                        "refine"
+                    },
+                    Some(*delta_m),
+                ),
+                Step::Done(_) => ("stop", None),
+            };
+            let d = bilbo_recording::Decision {
+                t_ns: now,
+                episode_id: run.id,
+                actions_done: run.episode.actions_done(),
+                stage: stage_code(run).name().to_owned(),
+                action: action.to_owned(),
+                delta_m,
+                reason: text.clone(),
+                observation: observation_record(&obs),
+            };
+            rec.write(|r| r.decision(&d));
+        }
         match step {
             Step::Done(outcome) => {
                 let phase = match outcome {
