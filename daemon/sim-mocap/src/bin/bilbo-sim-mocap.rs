@@ -1,0 +1,375 @@
+//! bilbo-sim-mocap: the simulated-bag mocap source. A surrogate bag (bilbo-surrogate — **not a
+//! physics simulation**) held by the two arms, driven by their published joint states, and
+//! published as marker frames on `<prefix>/v1/markers` like a NatNet source.
+//!
+//! One absolute-deadline 1 kHz loop (CLOCK_MONOTONIC): read both arms' state blackboards
+//! (opened as soon as the arms have created them), take the episode events, publish the frame
+//! due at the mocap rate, send the heartbeat. Everything read is validated; bad input is
+//! counted and logged (throttled), never fatal. SIGTERM/SIGINT end the loop: a last `stopping`
+//! heartbeat, a summary line, exit 0. Flags, services and exit codes: README.md of this crate.
+
+use std::process::ExitCode;
+
+use bilbo_control_core::{Schedule, wait_for_next_tick};
+use bilbo_process::monotonic_ns;
+use bilbo_process::{HeartbeatSender, MonotonicClock, StackArgs, Termination, create_node};
+use bilbo_shm_types::open::{self, Blackboard};
+use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
+use bilbo_shm_types::{
+    Arm, ArmState, EpisodeEvent, HealthStatus, MarkerFrame, ProcessKind, ServiceNames, qos,
+};
+use bilbo_sim_mocap::{
+    BagSetup, EventOutcome, FrameClock, FrameOutcome, InitialState, LogThrottle, Offer, SimMocap,
+};
+use clap::{Parser, ValueEnum};
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::reader::{EntryHandle, Reader};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+
+/// The bag's initial state (the paper's two).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum State {
+    /// Hanging extended, rim shut.
+    Easy,
+    /// Bottom crumpled and folded in, rim shut.
+    Hard,
+}
+
+impl State {
+    fn name(self) -> &'static str {
+        match self {
+            State::Easy => "easy",
+            State::Hard => "hard",
+        }
+    }
+}
+
+/// The simulated-bag mocap source: a surrogate bag (not a physics simulation) driven by the
+/// arms' published states, published as marker frames.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    #[command(flatten)]
+    stack: StackArgs,
+    /// The bag: one of the paper's bags A, B, C, D, E.
+    #[arg(long, default_value = "A")]
+    bag: String,
+    /// The bag's initial state at the start of every episode.
+    #[arg(long, value_enum, default_value = "hard")]
+    state: State,
+    /// Seed of the bag before any episode; episode N's bag is seeded seed + N.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Frames per second (1–1000), on a fixed capture grid.
+    #[arg(long, default_value_t = 120.0)]
+    rate_hz: f64,
+}
+
+/// The loop's period: the arms' state rate.
+const TICK_NS: u64 = 1_000_000;
+/// How often (ticks) a missing arm-state blackboard is looked for again.
+const RETRY_TICKS: u64 = 50;
+/// At most one line per second per repeating complaint.
+const LOG_INTERVAL_NS: u64 = 1_000_000_000;
+
+fn main() -> ExitCode {
+    bilbo_process::log::init("bilbo-sim-mocap");
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// One arm's state blackboard, read side (the entry lives as long as its reader and service).
+struct ArmBoard {
+    _service: Blackboard<ipc::Service>,
+    _reader: Reader<ipc::Service, u32>,
+    entry: EntryHandle<ipc::Service, u32, ArmState>,
+}
+
+fn open_arm(node: &Node<ipc::Service>, names: &ServiceNames, arm: Arm) -> Option<ArmBoard> {
+    let service = open::open_arm_state_blackboard(node, names, arm).ok()?;
+    let reader = service.reader_builder().create().ok()?;
+    let entry = reader.entry::<ArmState>(&BLACKBOARD_KEY).ok()?;
+    Some(ArmBoard {
+        _service: service,
+        _reader: reader,
+        entry,
+    })
+}
+
+/// The process's ports.
+struct Ports {
+    node: Node<ipc::Service>,
+    names: ServiceNames,
+    markers: Publisher<ipc::Service, MarkerFrame, ()>,
+    events: Subscriber<ipc::Service, EpisodeEvent, ()>,
+    heartbeat: HeartbeatSender,
+    left: Option<ArmBoard>,
+    right: Option<ArmBoard>,
+}
+
+impl Ports {
+    fn open(args: &Args) -> Result<Ports, String> {
+        let names = args.stack.names()?;
+        let node = create_node(args.stack.domain.as_deref(), "bilbo-sim-mocap")
+            .map_err(|e| e.to_string())?;
+        let marker_service = open::markers(&node, &names).map_err(|e| e.to_string())?;
+        let markers = open::publisher(&marker_service, &qos::MARKERS).map_err(|e| e.to_string())?;
+        let events = open::events(&node, &names)
+            .map_err(|e| e.to_string())?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("subscriber of {}: {e:?}", names.events().as_str()))?;
+        let heartbeat =
+            HeartbeatSender::new(&node, &names, ProcessKind::Mocap).map_err(|e| e.to_string())?;
+        Ok(Ports {
+            node,
+            names,
+            markers,
+            events,
+            heartbeat,
+            left: None,
+            right: None,
+        })
+    }
+
+    /// Opens the arm-state blackboards that are still missing (bilbo-arm creates them).
+    fn connect_arms(&mut self) {
+        for arm in Arm::BOTH {
+            let slot = match arm {
+                Arm::Left => &mut self.left,
+                Arm::Right => &mut self.right,
+            };
+            if slot.is_none() {
+                *slot = open_arm(&self.node, &self.names, arm);
+                if slot.is_some() {
+                    tracing::info!(
+                        "{} arm state connected ({})",
+                        arm.name(),
+                        self.names.arm_state(arm).as_str()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Throttled complaints, one per kind.
+struct Complaints {
+    arm: [LogThrottle; 2],
+    frame: LogThrottle,
+    send: LogThrottle,
+    event: LogThrottle,
+}
+
+impl Complaints {
+    fn new() -> Self {
+        Complaints {
+            arm: [
+                LogThrottle::new(LOG_INTERVAL_NS),
+                LogThrottle::new(LOG_INTERVAL_NS),
+            ],
+            frame: LogThrottle::new(LOG_INTERVAL_NS),
+            send: LogThrottle::new(LOG_INTERVAL_NS),
+            event: LogThrottle::new(LOG_INTERVAL_NS),
+        }
+    }
+}
+
+fn describe(offer: &Offer) -> String {
+    match offer {
+        Offer::Invalid(e) => format!("invalid: {e}"),
+        Offer::FromTheFuture { t_ns, now_ns } => format!(
+            "stamped {:.3} ms after the reader's clock",
+            (*t_ns - *now_ns) as f64 * 1e-6
+        ),
+        Offer::OutOfOrder { t_ns, newest_t_ns } => format!(
+            "stamped {:.3} ms before the newest state taken",
+            newest_t_ns.saturating_sub(*t_ns) as f64 * 1e-6
+        ),
+        Offer::New | Offer::Repeat | Offer::Unset => String::new(),
+    }
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let termination = Termination::register()?;
+    let config = args.stack.load_config()?.config;
+    let frames = config
+        .demonstration
+        .frames
+        .resolve()
+        .map_err(|e| format!("configuration demonstration.frames: {e}"))?;
+    let initial = match args.state {
+        State::Easy => InitialState::Easy,
+        State::Hard => InitialState::Hard,
+    };
+    let setup = BagSetup::new(&args.bag, initial, args.seed).map_err(|e| e.to_string())?;
+    // Checked before any port is opened; restarted on the loop's grid below.
+    FrameClock::new(args.rate_hz, 0).map_err(|e| e.to_string())?;
+    let mut sim = SimMocap::new(setup, frames, monotonic_ns()).map_err(|e| e.to_string())?;
+    let mut ports = Ports::open(args)?;
+    tracing::warn!(
+        "SIMULATED BAG — bag {} ({} state, seed {}) is a SURROGATE MODEL, NOT A PHYSICS \
+         SIMULATION: its markers and every metric computed from them say nothing about real \
+         bags. Publishing {} Hz on {}.",
+        sim.setup().bag_name(),
+        args.state.name(),
+        args.seed,
+        args.rate_hz,
+        ports.names.markers().as_str()
+    );
+
+    let clock = MonotonicClock;
+    let start_ns = monotonic_ns();
+    let mut schedule = Schedule::new(start_ns, TICK_NS).map_err(|e| e.to_string())?;
+    let mut frame_clock = FrameClock::new(args.rate_hz, start_ns).map_err(|e| e.to_string())?;
+    let mut complaints = Complaints::new();
+    let (mut sent, mut delivered, mut send_errors, mut receive_errors) = (0u64, 0u64, 0u64, 0u64);
+    let mut last_status: Option<HealthStatus> = None;
+    while termination.requested().is_none() {
+        let wake = wait_for_next_tick(&clock, &mut schedule);
+        if (ports.left.is_none() || ports.right.is_none()) && wake.tick % RETRY_TICKS == 0 {
+            ports.connect_arms();
+        }
+
+        // The arms.
+        if let (Some(l), Some(r)) = (&ports.left, &ports.right) {
+            let now = monotonic_ns();
+            let (ls, rs) = (*l.entry.get(), *r.entry.get());
+            let intake = sim.arm_states(&ls, &rs, now);
+            for (arm, offer) in [(Arm::Left, intake.left), (Arm::Right, intake.right)] {
+                if offer.is_rejection()
+                    && let Some(more) = complaints.arm[arm.index()].allow(now)
+                {
+                    tracing::warn!(
+                        "{} arm state skipped ({}); {more} more skipped since the last report, \
+                         {} in all",
+                        arm.name(),
+                        describe(&offer),
+                        sim.arm_counts(arm).rejected()
+                    );
+                }
+            }
+        }
+
+        // Episode starts.
+        loop {
+            match ports.events.receive() {
+                Ok(Some(sample)) => match sim.episode_event(&sample) {
+                    EventOutcome::Reset { episode_id, seed } => tracing::info!(
+                        "episode {episode_id} started: a fresh bag {} ({} state, seed {seed}) — \
+                         simulated, a surrogate",
+                        sim.setup().bag_name(),
+                        args.state.name()
+                    ),
+                    EventOutcome::Ignored => {}
+                    EventOutcome::Invalid(e) => {
+                        if let Some(more) = complaints.event.allow(monotonic_ns()) {
+                            tracing::warn!(
+                                "episode event skipped: {e} ({more} more since the last report)"
+                            );
+                        }
+                    }
+                    EventOutcome::ResetFailed(e) => {
+                        tracing::error!("episode started but the bag was kept: {e}");
+                    }
+                },
+                Ok(None) => break,
+                Err(e) => {
+                    receive_errors += 1;
+                    if let Some(more) = complaints.event.allow(monotonic_ns()) {
+                        tracing::warn!("episode events: {e:?} ({more} more since the last report)");
+                    }
+                    break;
+                }
+            }
+        }
+
+        // The frame due now.
+        let now = monotonic_ns();
+        if let Some(capture_ns) = frame_clock.due(now) {
+            match sim.frame(capture_ns) {
+                FrameOutcome::Frame(frame) => match ports.markers.send_copy(*frame) {
+                    Ok(reached) => {
+                        sent += 1;
+                        delivered += u64::from(reached > 0);
+                    }
+                    Err(e) => {
+                        send_errors += 1;
+                        if let Some(more) = complaints.send.allow(now) {
+                            tracing::warn!(
+                                "marker frame not sent: {e:?} ({more} more since the last report)"
+                            );
+                        }
+                    }
+                },
+                FrameOutcome::Empty => {}
+                FrameOutcome::Rejected(e) => {
+                    if let Some(more) = complaints.frame.allow(now) {
+                        tracing::error!(
+                            "marker frame not sent: {e} ({more} more since the last report)"
+                        );
+                    }
+                }
+            }
+        }
+
+        // The heartbeat.
+        let status = sim.health(now);
+        if last_status != Some(status) {
+            let age = |arm| {
+                sim.arm(arm).age_ns(now).map_or("no state".to_owned(), |a| {
+                    format!("{:.0} ms", a as f64 * 1e-6)
+                })
+            };
+            match status {
+                HealthStatus::Ready => tracing::info!("ready: publishing marker frames"),
+                HealthStatus::Degraded => tracing::warn!(
+                    "degraded: an arm state is stale (left {}, right {}); the bag is held where \
+                     the grippers were last seen",
+                    age(Arm::Left),
+                    age(Arm::Right)
+                ),
+                _ => {}
+            }
+            last_status = Some(status);
+        }
+        if let Err(e) = ports.heartbeat.tick(status, now) {
+            tracing::warn!("{e}");
+        }
+    }
+
+    let _ = ports.heartbeat.send(HealthStatus::Stopping, monotonic_ns());
+    let c = sim.counts();
+    let (l, r) = (sim.arm_counts(Arm::Left), sim.arm_counts(Arm::Right));
+    let bag = sim.bag_state();
+    tracing::info!(
+        "stopping: {sent} frames sent ({delivered} reached a subscriber, {send_errors} send \
+         errors, {} rejected, {} skipped by a late loop); arm states taken left {} right {}, \
+         skipped left {} right {}, arm restarts left {} right {}; {} gripper observations; {} \
+         bag resets, {} invalid events, {receive_errors} receive errors; the simulated bag of \
+         episode {} ended after {} fling(s) at openness {:.2}",
+        c.frames_rejected,
+        frame_clock.skipped(),
+        l.accepted,
+        r.accepted,
+        l.rejected(),
+        r.rejected(),
+        l.restarts,
+        r.restarts,
+        c.observations,
+        c.resets,
+        c.events_invalid,
+        sim.episode_id(),
+        bag.flings,
+        bag.openness
+    );
+    Ok(())
+}
