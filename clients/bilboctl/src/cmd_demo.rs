@@ -96,7 +96,17 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::Input(format!("--out {}: {e}", out.display())))?;
     let domain = format!("bilbo_demo{}_", std::process::id());
-    let mut overrides = a.overrides.clone();
+    // A development machine is not a robot PC: without PREEMPT_RT and an isolated core its
+    // scheduler loses whole 1 ms periods now and then, and each delays that arm's stream by a
+    // tick. The demo's simulated arms therefore buffer 50 ms of setpoints (production: 2 ms),
+    // tolerate 200 ms without a new setpoint before the lost-packet stop (Franka: 20 ms), and
+    // the daemon's supervision bounds are widened to match; every setpoint is still checked
+    // against the limits exactly as the Franka controller does.
+    let mut overrides = vec![
+        "control.max_arm_state_age_ms=1000".to_owned(),
+        "control.max_index_divergence=1000".to_owned(),
+    ];
+    overrides.extend(a.overrides.iter().cloned());
     overrides.push(format!("control.recording_dir={}", out.display()));
     let stack_args = StackArgs {
         domain: Some(domain.clone()),
@@ -122,7 +132,9 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         seed: a.seed,
         demo: a.demo.clone(),
         log_dir: out.join("logs"),
-        arm_flags: Vec::new(),
+        arm_flags: ["--jitter-depth", "50", "--lost-packet-limit", "200"]
+            .map(str::to_owned)
+            .to_vec(),
     };
     let stack = Stack::join(&stack_args)?;
     let mut procs = spec.start()?;

@@ -174,8 +174,26 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             }
         }
 
-        // 3. The setpoint.
+        // 3. Catch up on lost periods while holding. Every period this thread loses delays
+        //    the arm's stream by one tick for good (the streamer sends every sample, only
+        //    later); while holding at rest the missed setpoints are copies of the hold, so they
+        //    are sent now, oldest first — the arm rebuilds them from the setpoint's history —
+        //    and the stream is back on the arms' clock before the next motion. While streaming
+        //    or stopping the delay stays (the arm's jitter buffer absorbs it).
         let stop = self.shared.stop_requested.load(Ordering::Relaxed);
+        if wake.skipped > 0 && self.plan_id == 0 && self.streamer.mode() == Mode::Holding {
+            for t in (wake.tick - wake.skipped)..wake.tick {
+                let out = self.streamer.tick(t, None, stop);
+                match out.setpoint {
+                    Some(sp) if self.streamer.mode() == Mode::Holding => {
+                        self.emit(&sp, false, 0, wake.deadline_ns);
+                    }
+                    _ => break,
+                }
+            }
+        }
+
+        // 4. The setpoint.
         let streaming = matches!(self.streamer.mode(), Mode::Streaming { .. });
         let plan = if streaming {
             self.plan.as_ref().map(|p| p.as_slice())
@@ -186,32 +204,11 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         let out = self.streamer.tick(wake.tick, plan, stop);
         let mut written = None;
         if let Some(sp) = out.setpoint {
-            self.emitted += 1;
             // A plan sample: streaming from the start tick on, or the plan's last sample.
             let on_plan = self.plan_id != 0
                 && ((matches!(out.mode, Mode::Streaming { .. }) && wake.tick >= self.start_tick)
                     || out.done);
-            let msg = JointSetpoint {
-                version: WIRE_VERSION,
-                sample: if on_plan { out.index as u32 } else { 0 },
-                seq: self.emitted,
-                t_ns: wake.deadline_ns,
-                plan_id: if on_plan { self.plan_id } else { 0 },
-                q: sp.q,
-                dq: sp.dq,
-                ddq: sp.ddq,
-                q_history: self.history.0,
-                plan_history: self.history.1,
-                sample_history: self.history.2,
-            };
-            self.out.write(&msg);
-            self.history.0.rotate_right(1);
-            self.history.1.rotate_right(1);
-            self.history.2.rotate_right(1);
-            self.history.0[0] = msg.q;
-            self.history.1[0] = msg.plan_id;
-            self.history.2[0] = msg.sample;
-            written = Some(msg);
+            written = Some(self.emit(&sp, on_plan, out.index, wake.deadline_ns));
             if on_plan {
                 mine.sample.store(out.index as u64, Ordering::Relaxed);
             }
@@ -247,7 +244,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             .store(loop_mode(out.mode).code(), Ordering::Relaxed);
         self.publish_commanded();
 
-        // 4. The record.
+        // 5. The record.
         let record = TickRecord {
             tick: wake.tick,
             deadline_ns: wake.deadline_ns,
@@ -258,6 +255,38 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         if mine.records.push(record).is_err() {
             mine.records_dropped.fetch_add(1, Ordering::Relaxed);
         }
+    }
+
+    /// Writes one setpoint (with the history of the ones before it) to the arm.
+    fn emit(
+        &mut self,
+        sp: &bilbo_control_core::Setpoint,
+        on_plan: bool,
+        index: usize,
+        t_ns: u64,
+    ) -> JointSetpoint {
+        self.emitted += 1;
+        let msg = JointSetpoint {
+            version: WIRE_VERSION,
+            sample: if on_plan { index as u32 } else { 0 },
+            seq: self.emitted,
+            t_ns,
+            plan_id: if on_plan { self.plan_id } else { 0 },
+            q: sp.q,
+            dq: sp.dq,
+            ddq: sp.ddq,
+            q_history: self.history.0,
+            plan_history: self.history.1,
+            sample_history: self.history.2,
+        };
+        self.out.write(&msg);
+        self.history.0.rotate_right(1);
+        self.history.1.rotate_right(1);
+        self.history.2.rotate_right(1);
+        self.history.0[0] = msg.q;
+        self.history.1[0] = msg.plan_id;
+        self.history.2[0] = msg.sample;
+        msg
     }
 
     fn publish_commanded(&self) {

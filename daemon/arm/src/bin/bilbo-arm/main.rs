@@ -201,8 +201,6 @@ struct Intake {
     last_new_tick: u64,
     prev_q: Option<bilbo_shm_types::Joints>,
     rebuilt: u64,
-    repins: u64,
-    last_repin_tick: u64,
     bad: u64,
 }
 
@@ -356,20 +354,6 @@ impl<'a> ArmProcess<'a> {
                 }
             }
         }
-        // While holding, give the buffer its full depth back if lost periods of the writer ate
-        // into it (each costs a tick of margin for good), so a motion never starts with a thin
-        // buffer. Dropping buffered holds is harmless: an extrapolated hold is the same hold.
-        let hold = sp.plan_id == 0 && st.prev_q == Some(sp.q);
-        let depth = self.jitter.depth() as usize;
-        if hold
-            && depth >= 4
-            && self.jitter.fill() < depth / 2
-            && tick.saturating_sub(st.last_repin_tick) > 4 * depth as u64
-        {
-            self.jitter.reset();
-            st.repins += 1;
-            st.last_repin_tick = tick;
-        }
         st.last_in_seq = sp.seq;
         st.prev_q = Some(sp.q);
         self.accept(sp);
@@ -448,7 +432,7 @@ impl<'a> ArmProcess<'a> {
                 faulted = true;
                 tracing::error!(
                     "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, {} \
-                     rebuilt, {} re-pins",
+                     rebuilt",
                     self.arm.name(),
                     state.errors.names().collect::<Vec<_>>().join(", "),
                     state
@@ -458,8 +442,7 @@ impl<'a> ArmProcess<'a> {
                         .map(|v| v.to_string()),
                     self.jitter.stats(),
                     self.jitter.fill(),
-                    intake.rebuilt,
-                    intake.repins
+                    intake.rebuilt
                 );
             }
             faulted &= state.errors.any();
@@ -474,11 +457,10 @@ impl<'a> ArmProcess<'a> {
                 .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
         }
         tracing::info!(
-            "{} arm: terminating ({} missed setpoint(s) rebuilt from the history, {} re-pin(s) \
-             while holding, {} invalid setpoint(s); jitter buffer {:?})",
+            "{} arm: terminating ({} missed setpoint(s) rebuilt from the history, {} invalid \
+             setpoint(s); jitter buffer {:?})",
             self.arm.name(),
             intake.rebuilt,
-            intake.repins,
             intake.bad,
             self.jitter.stats()
         );
