@@ -134,6 +134,8 @@ fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
 }
 
 type PlanClient = Client<ipc::Service, PlanRequest, (), PlanReply, ()>;
+type Pending =
+    iceoryx2::pending_response::PendingResponse<ipc::Service, PlanRequest, (), PlanReply, ()>;
 type TrajectorySubscriber = Subscriber<ipc::Service, [BimanualSample], TrajectoryHeader>;
 
 /// A received trajectory: its header and both arms' positions.
@@ -152,6 +154,8 @@ struct Ends {
     heartbeats: Subscriber<ipc::Service, Heartbeat, ()>,
     /// Every heartbeat status seen, in order.
     seen: Vec<HealthStatus>,
+    /// Heartbeats received.
+    beats: usize,
     next_id: u64,
 }
 
@@ -177,6 +181,11 @@ impl Ends {
 
     fn ask(&mut self, request: PlanRequest) -> PlanReply {
         let pending = self.client.send_copy(request).unwrap();
+        self.answer(&pending, &request)
+    }
+
+    /// Waits for the reply to `request` (sent as `pending`), counting the heartbeats meanwhile.
+    fn answer(&mut self, pending: &Pending, request: &PlanRequest) -> PlanReply {
         let mut reply = None;
         wait_until(
             &format!("the reply to request {}", request.request_id),
@@ -226,6 +235,7 @@ impl Ends {
         while let Some(h) = self.heartbeats.receive().unwrap() {
             h.validate().unwrap();
             assert_eq!(h.process, ProcessKind::Planner.code());
+            self.beats += 1;
             let status = HealthStatus::from_code(h.status).unwrap();
             if self.seen.last() != Some(&status) {
                 self.seen.push(status);
@@ -309,13 +319,45 @@ fn flings_refinements_and_refusals_then_exit_0_on_sigterm() {
         trajectories,
         heartbeats,
         seen: Vec::new(),
+        beats: 0,
         next_id: 0,
     };
     let home = [config.arms.left.start_q, config.arms.right.start_q];
 
-    // 1. The Opt-DMP fling from the arms' start pose: an approach, then the fling.
+    // 1. The Opt-DMP fling from the arms' start pose: an approach, then the fling. Its first
+    // plan takes a while; a bad request sent meanwhile is answered first, and the heartbeat
+    // goes on.
     let r1 = ends.request(PlanKind::DynamicPrimitive, MethodCode::Opt, 0.0, home, "C");
-    let reply = ends.ask(r1);
+    let sent = Instant::now();
+    let pending = ends.client.send_copy(r1).unwrap();
+    let mut early = ends.request(PlanKind::DynamicPrimitive, MethodCode::Opt, 0.0, home, "C");
+    early.step_m = 0.5; // a dynamic primitive has no step
+    let early_pending = ends.client.send_copy(early).unwrap();
+    let refused = ends.answer(&early_pending, &early);
+    assert_eq!(refused.status().unwrap(), PlanStatus::InvalidRequest);
+    assert!(
+        refused.error.as_str().unwrap().contains("step_m"),
+        "{refused:?}"
+    );
+    assert!(
+        pending.receive().unwrap().is_none(),
+        "the first Opt plan was answered before a request that needs no planning"
+    );
+    let beats_before = ends.beats;
+    let reply = ends.answer(&pending, &r1);
+    let planning = sent.elapsed();
+    // Two active requests per client at most: let go of these.
+    drop((pending, early_pending));
+    if planning > Duration::from_millis(500) {
+        assert!(
+            ends.beats > beats_before,
+            "no heartbeat during {planning:?} of planning"
+        );
+    }
+    eprintln!(
+        "first Opt request answered after {planning:?}, {} heartbeats meanwhile",
+        ends.beats - beats_before
+    );
     assert_eq!(
         reply.status().unwrap(),
         PlanStatus::Planned,
@@ -529,7 +571,7 @@ fn flings_refinements_and_refusals_then_exit_0_on_sigterm() {
     );
     assert!(stderr.contains("the opt fling planned in"), "{stderr}");
     assert!(
-        stderr.contains("stopping: 5 requests planned, 5 failed"),
+        stderr.contains("stopping: 5 requests planned, 6 failed"),
         "{stderr}"
     );
 }
