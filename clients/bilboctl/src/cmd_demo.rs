@@ -226,10 +226,16 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     if !killed.is_empty() {
         eprintln!("bilboctl: needed SIGKILL to stop: {}", killed.join(", "));
     }
-    if !leftovers.is_empty() {
+    // iceoryx2 leaves each domain's 16-byte `global_mgmt` file behind after its last node
+    // (iceoryx2.md §7); anything else here was left by a process that had to be killed.
+    let others: Vec<_> = leftovers
+        .iter()
+        .filter(|p| !p.to_string_lossy().ends_with("global_mgmt"))
+        .collect();
+    if !others.is_empty() {
         eprintln!(
             "bilboctl: removed {} shared-memory file(s) a killed process left behind",
-            leftovers.len()
+            others.len()
         );
     }
     let phase = result?;

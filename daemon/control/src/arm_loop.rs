@@ -174,26 +174,39 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             }
         }
 
-        // 3. Catch up on lost periods while holding. Every period this thread loses delays
-        //    the arm's stream by one tick for good (the streamer sends every sample, only
-        //    later); while holding at rest the missed setpoints are copies of the hold, so they
-        //    are sent now, oldest first — the arm rebuilds them from the setpoint's history —
-        //    and the stream is back on the arms' clock before the next motion. While streaming
-        //    or stopping the delay stays (the arm's jitter buffer absorbs it).
+        // 3. Catch up on lost periods. Every period this thread loses would delay the arm's
+        //    stream by one tick for good; instead the setpoints of the missed ticks are made
+        //    now, in order, each through the same FCI check — the arm rebuilds all but the
+        //    newest from the setpoint's history ([`SETPOINT_HISTORY`]) and consumes each at its
+        //    own tick, so it sees exactly the verified sequence, on its clock. Beyond the
+        //    history the stream is delayed by the rest (the arm's jitter buffer absorbs it).
         let stop = self.shared.stop_requested.load(Ordering::Relaxed);
-        if wake.skipped > 0 && self.plan_id == 0 && self.streamer.mode() == Mode::Holding {
-            for t in (wake.tick - wake.skipped)..wake.tick {
-                let out = self.streamer.tick(t, None, stop);
-                match out.setpoint {
-                    Some(sp) if self.streamer.mode() == Mode::Holding => {
-                        self.emit(&sp, false, 0, wake.deadline_ns);
-                    }
-                    _ => break,
+        let catch_up = wake.skipped.min(SETPOINT_HISTORY as u64 - 1);
+        for t in (wake.tick - catch_up)..=wake.tick {
+            let t_ns = wake
+                .deadline_ns
+                .saturating_sub((wake.tick - t) * self.schedule.period_ns());
+            let written = self.produce(t, t_ns, stop);
+            // A record per setpoint, so the recording holds every one the arm got.
+            if t == wake.tick || written.is_some() {
+                let record = TickRecord {
+                    tick: t,
+                    deadline_ns: t_ns,
+                    woke_ns: wake.woke_ns,
+                    setpoint: written,
+                    arm_state: if t == wake.tick { fresh_state } else { None },
+                };
+                if mine.records.push(record).is_err() {
+                    mine.records_dropped.fetch_add(1, Ordering::Relaxed);
                 }
             }
         }
+        self.publish_commanded();
+    }
 
-        // 4. The setpoint.
+    /// One tick of the streamer at `tick`: the setpoint (written to the arm), events, progress.
+    fn produce(&mut self, tick: u64, t_ns: u64, stop: bool) -> Option<JointSetpoint> {
+        let mine = self.mine();
         let streaming = matches!(self.streamer.mode(), Mode::Streaming { .. });
         let plan = if streaming {
             self.plan.as_ref().map(|p| p.as_slice())
@@ -201,14 +214,14 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             None
         };
         let before = self.streamer.mode();
-        let out = self.streamer.tick(wake.tick, plan, stop);
+        let out = self.streamer.tick(tick, plan, stop);
         let mut written = None;
         if let Some(sp) = out.setpoint {
             // A plan sample: streaming from the start tick on, or the plan's last sample.
             let on_plan = self.plan_id != 0
-                && ((matches!(out.mode, Mode::Streaming { .. }) && wake.tick >= self.start_tick)
+                && ((matches!(out.mode, Mode::Streaming { .. }) && tick >= self.start_tick)
                     || out.done);
-            written = Some(self.emit(&sp, on_plan, out.index, wake.deadline_ns));
+            written = Some(self.emit(&sp, on_plan, out.index, t_ns));
             if on_plan {
                 mine.sample.store(out.index as u64, Ordering::Relaxed);
             }
@@ -242,19 +255,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         }
         mine.mode
             .store(loop_mode(out.mode).code(), Ordering::Relaxed);
-        self.publish_commanded();
-
-        // 5. The record.
-        let record = TickRecord {
-            tick: wake.tick,
-            deadline_ns: wake.deadline_ns,
-            woke_ns: wake.woke_ns,
-            setpoint: written,
-            arm_state: fresh_state,
-        };
-        if mine.records.push(record).is_err() {
-            mine.records_dropped.fetch_add(1, Ordering::Relaxed);
-        }
+        written
     }
 
     /// Writes one setpoint (with the history of the ones before it) to the arm.
