@@ -598,3 +598,48 @@ fn an_unreadable_demonstration_is_a_clear_error_and_exit_1() {
     assert_eq!(status.and_then(|s| s.code()), Some(1), "{stderr}");
     assert!(stderr.contains("garbage.csv"), "{stderr}");
 }
+
+#[test]
+fn a_second_planner_on_the_prefix_is_refused_and_sigint_exits_0() {
+    let prefix = unique_test_prefix();
+    let _cleanup = DomainCleanup(prefix.clone());
+    let names = ServiceNames::new("bilbo").unwrap();
+    let node = bilbo_process::create_node(Some(&prefix), "planner-test").unwrap();
+    let plan_service = open::plan(&node, &names).unwrap();
+    let mut first = ChildGuard::spawn(&["--domain", &prefix]);
+    wait_until("the first planner's server", || {
+        assert!(
+            first.still_running(),
+            "the first bilbo-planner exited early"
+        );
+        plan_service.dynamic_config().number_of_servers() > 0
+    });
+    let second = ChildGuard::spawn(&["--domain", &prefix]);
+    let (status, stderr) = second.wait_exit(TIMEOUT);
+    assert_eq!(status.and_then(|s| s.code()), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("is another bilbo-planner running on this prefix?"),
+        "{stderr}"
+    );
+    assert!(first.still_running());
+
+    let pid = first.pid().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let (status, stderr) = first.wait_exit(TIMEOUT);
+    assert!(status.is_some_and(|s| s.success()), "{status:?}: {stderr}");
+    assert!(stderr.contains("SIGINT received"), "{stderr}");
+}
+
+#[test]
+fn a_bad_command_line_is_exit_2() {
+    let child = ChildGuard::spawn(&["--no-such-flag"]);
+    let (status, stderr) = child.wait_exit(TIMEOUT);
+    assert_eq!(status.and_then(|s| s.code()), Some(2), "{stderr}");
+    assert!(stderr.contains("--no-such-flag"), "{stderr}");
+}
