@@ -34,7 +34,7 @@
 //! # Health
 //!
 //! Starting until the first frame, Ready while publishing with both arms fresh, Degraded while
-//! either arm's newest state is older than [`STALE_ARM_STATE_NS`] ([`health`]).
+//! either arm's newest state is older than [`STALE_ARM_STATE_NS`] ([`mod@health`]).
 //!
 //! This library is pure (no IPC, no threads, no clocks; time is a parameter): [`SimMocap`] is
 //! the whole source without its ports, and `src/bin/bilbo-sim-mocap.rs` is the thin process

@@ -215,7 +215,7 @@ impl SimMocap {
         }
     }
 
-    /// The heartbeat's status at `now_ns` ([`crate::health`]).
+    /// The heartbeat's status at `now_ns` ([`mod@crate::health`]).
     pub fn health(&self, now_ns: u64) -> HealthStatus {
         health(
             self.counts.frames_built,

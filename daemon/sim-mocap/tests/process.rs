@@ -459,3 +459,55 @@ fn bad_arguments_are_clear_errors_and_exit_1() {
         assert!(stderr.contains(message), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn without_arms_it_waits_starting_and_sigint_ends_it_with_exit_0() {
+    let prefix = unique_test_prefix();
+    let _cleanup = DomainCleanup(prefix.clone());
+    let names = ServiceNames::new("bilbo").unwrap();
+    let node = NodeBuilder::new()
+        .config(&domain_config(&prefix).unwrap())
+        .create::<ipc::Service>()
+        .unwrap();
+    let mut child = ChildGuard::spawn(&["--domain", &prefix, "--bag", "c", "--state", "easy"]);
+    let pid = child.pid();
+    let heartbeats = open::heartbeat(&node, &names, ProcessKind::Mocap)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let markers = open::markers(&node, &names)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    // Half a second of `starting` heartbeats, no frame: there are no arms, so no bag yet.
+    let field = bilbo_shm_types::Field::new("Heartbeat", "status");
+    let mut starting = 0;
+    let deadline = Instant::now() + TIMEOUT;
+    while starting < 5 {
+        assert!(Instant::now() < deadline, "no starting heartbeats");
+        assert!(child.still_running(), "bilbo-sim-mocap exited early");
+        while let Some(h) = heartbeats.receive().unwrap() {
+            assert_eq!(h.pid, pid);
+            assert_eq!(
+                HealthStatus::decode(h.status, field).unwrap(),
+                HealthStatus::Starting
+            );
+            starting += 1;
+        }
+        assert!(markers.receive().unwrap().is_none(), "a frame without arms");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let (status, stderr) = child.wait_exit();
+    assert!(status.is_some_and(|s| s.success()), "{status:?}: {stderr}");
+    assert!(stderr.contains("bag C (easy state, seed 0)"), "{stderr}");
+    assert!(stderr.contains("stopping: 0 frames sent"), "{stderr}");
+}
