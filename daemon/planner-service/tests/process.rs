@@ -437,8 +437,13 @@ fn flings_refinements_and_refusals_then_exit_0_on_sigterm() {
     );
     let t3 = ends.trajectory(&reply);
     ends.check(&t3, &r3);
-    assert_eq!(t3.left, t1.left[junction..]);
-    assert_eq!(t3.right, t1.right[junction..]);
+    // Without an approach the trajectory is the fling alone: the tail of the first one (whose
+    // approach ends holding the fling's first sample for a few ticks, which the common-suffix
+    // measure above counts into the fling).
+    assert!(t3.left.len() <= t1.left.len() - junction);
+    let tail = t1.left.len() - t3.left.len();
+    assert_eq!(t3.left, t1.left[tail..]);
+    assert_eq!(t3.right, t1.right[tail..]);
 
     // 4. A refinement of +1 cm from the start pose widens the grippers by 1 cm (FK).
     let r4 = ends.request(

@@ -500,10 +500,20 @@ pub fn plan_joint_move(
         // The ends exactly: the arm holds `start` now, and the next trajectory starts at `goal`.
         positions[0] = q0;
         positions[last] = q1;
+        let mut velocities: Vec<Joints> = samples.iter().map(|&(_, v, _)| along(v)).collect();
+        let mut accelerations: Vec<Joints> = samples.iter().map(|&(_, _, a)| along(a)).collect();
+        // Hold the goal for three more ticks: the sampled profile's last step can leave a
+        // backward-difference acceleration right at the rest band's edge; held samples settle
+        // it to exactly zero, so the move always ends at rest as FCI sees it.
+        for _ in 0..3 {
+            positions.push(q1);
+            velocities.push([0.0; JOINTS]);
+            accelerations.push([0.0; JOINTS]);
+        }
         JointTrajectory {
             positions,
-            velocities: samples.iter().map(|&(_, v, _)| along(v)).collect(),
-            accelerations: samples.iter().map(|&(_, _, a)| along(a)).collect(),
+            velocities,
+            accelerations,
         }
     });
     for arm in 0..2 {

@@ -210,6 +210,11 @@ impl Stack {
 
     /// Starts `bin` with `--domain <domain> --prefix bilbo` and `args`; returns its index.
     pub fn spawn(&mut self, bin: &str, args: &[&str]) -> usize {
+        self.spawn_with_env(bin, args, &[])
+    }
+
+    /// [`Stack::spawn`] with extra environment variables (e.g. systemd's `NOTIFY_SOCKET`).
+    pub fn spawn_with_env(&mut self, bin: &str, args: &[&str], env: &[(&str, &str)]) -> usize {
         let n = self.procs.len();
         let log = self.path(&format!("{bin}-{n}.log"));
         let file = std::fs::File::create(&log).unwrap();
@@ -217,6 +222,7 @@ impl Stack {
             .args(["--domain", &self.domain, "--prefix", "bilbo"])
             .args(args)
             .env("RUST_LOG", "info")
+            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(file.try_clone().unwrap())
             .stderr(file)
