@@ -98,7 +98,13 @@ fn main() {
     s.spawn("bilbo-arm", &["--arm", "left"]);
     s.spawn("bilbo-arm", &["--arm", "right"]);
     let prio_s = format!("control.rt_priority={prio}");
-    s.spawn("bilbo-control", &["--set", &prio_s]);
+    // cyclictest holds /dev/cpu_dma_latency at 0 while it runs (the CPU never idles deeply);
+    // the daemon does the same here, so both are measured under one condition
+    // (realtime.md §9: this setting decides the comparison on a VM).
+    s.spawn(
+        "bilbo-control",
+        &["--set", &prio_s, "--set", "control.cpu_dma_latency=true"],
+    );
     s.wait_holding(Duration::from_secs(30));
     std::thread::sleep(Duration::from_secs(seconds));
     let st = s.status().unwrap();
