@@ -31,11 +31,14 @@ pub fn run(a: ReportArgs) -> Result<ExitCode, Failure> {
     };
     let summary = bilbo_recording::report::render(&a.recordings, &a.out, &options)
         .map_err(|e| Failure::Input(e.to_string()))?;
+    for w in &summary.warnings {
+        eprintln!("bilboctl report: {w}");
+    }
     println!(
-        "report of {} recording(s) in {}",
+        "report of {} recording(s) in {} ({} files)",
         a.recordings.len(),
-        a.out.display()
+        a.out.display(),
+        summary.files.len()
     );
-    let _ = summary;
     Ok(ExitCode::SUCCESS)
 }

@@ -107,15 +107,10 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
 
     let clock = MonotonicClock;
     let schedule =
-        Schedule::joining(c.epoch_ns, PERIOD_NS, clock_now(&clock)).map_err(|e| e.to_string())?;
+        Schedule::joining(c.epoch_ns, PERIOD_NS, monotonic_ns()).map_err(|e| e.to_string())?;
     let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared);
     arm_loop.run();
     drop(arm_loop);
     drop(node);
     Ok(())
-}
-
-fn clock_now(c: &MonotonicClock) -> u64 {
-    use bilbo_control_core::Clock;
-    c.now_ns()
 }

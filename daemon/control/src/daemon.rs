@@ -17,7 +17,9 @@ use bilbo_control_core::{
     Supervisor, SupervisorBounds, SupervisorInputs, accept_trajectory,
 };
 use bilbo_process::rt::{self, CpuDmaLatency, RtSettings};
-use bilbo_process::{HeartbeatSender, PeerWatch, Termination, create_node, monotonic_ns, notify};
+use bilbo_process::{
+    HeartbeatSender, PeerWatch, Termination, create_node, monotonic_ns, notify, robot_model_code,
+};
 use bilbo_shm_types::open::{self, Blackboard, EpisodeService, TrajectoryService};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
@@ -73,14 +75,6 @@ struct ArmSetup {
     model: RobotModelCode,
 }
 
-fn model_code(m: bilbo_config::RobotModel) -> RobotModelCode {
-    match m {
-        bilbo_config::RobotModel::Fer => RobotModelCode::Fer,
-        bilbo_config::RobotModel::Fr3 => RobotModelCode::Fr3,
-        bilbo_config::RobotModel::Fr3_2025 => RobotModelCode::Fr3_2025,
-    }
-}
-
 /// The running daemon.
 pub struct Daemon {
     options: DaemonOptions,
@@ -88,7 +82,8 @@ pub struct Daemon {
     shared: Arc<Shared>,
     threads: Vec<(Arm, JoinHandle<Result<(), String>>)>,
     termination: Termination,
-    node: Node<ipc::Service>,
+    /// Kept for the lifetime of every port made from it.
+    _node: Node<ipc::Service>,
     _trajectory_service: TrajectoryService<ipc::Service>,
     trajectories: Subscriber<ipc::Service, [BimanualSample], TrajectoryHeader>,
     _episode_service: EpisodeService<ipc::Service>,
@@ -201,11 +196,11 @@ impl Daemon {
         let arms = [
             ArmSetup {
                 limits: left_limits,
-                model: model_code(c.arms.left.robot),
+                model: robot_model_code(c.arms.left.robot),
             },
             ArmSetup {
                 limits: right_limits,
-                model: model_code(c.arms.right.robot),
+                model: robot_model_code(c.arms.right.robot),
             },
         ];
         let k = &c.control;
@@ -357,7 +352,7 @@ impl Daemon {
             shared,
             threads,
             termination,
-            node,
+            _node: node,
             _trajectory_service: trajectory_service,
             trajectories,
             _episode_service: episode_service,
@@ -826,11 +821,7 @@ impl Daemon {
         let delay = self.options.config.control.start_delay_ms;
         // Ticks are numbered on the grid that started at the daemon's epoch; `now` in ticks
         // since then plus the delay. Both threads hold until that tick.
-        (now.saturating_sub(self.epoch_ns()) / arm_thread::PERIOD_NS) + delay
-    }
-
-    fn epoch_ns(&self) -> u64 {
-        self.epoch_ns
+        (now.saturating_sub(self.epoch_ns) / arm_thread::PERIOD_NS) + delay
     }
 
     fn latch(&mut self, reason: StopReason, now: u64) {
@@ -1002,10 +993,5 @@ impl Daemon {
                 None => String::new(),
             }
         )
-    }
-
-    /// The iceoryx2 node (for tests).
-    pub fn node(&self) -> &Node<ipc::Service> {
-        &self.node
     }
 }

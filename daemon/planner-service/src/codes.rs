@@ -1,16 +1,10 @@
 //! Configuration names ↔ wire codes: which robot model an arm is, which method a request names.
 
-use bilbo_config::{Method, RobotModel};
-use bilbo_shm_types::{MethodCode, RobotModelCode};
+use bilbo_config::Method;
+use bilbo_shm_types::MethodCode;
 
-/// The wire code of a configured robot model (same names on both sides).
-pub fn model_code(model: RobotModel) -> RobotModelCode {
-    match model {
-        RobotModel::Fer => RobotModelCode::Fer,
-        RobotModel::Fr3 => RobotModelCode::Fr3,
-        RobotModel::Fr3_2025 => RobotModelCode::Fr3_2025,
-    }
-}
+/// The wire code of a configured robot model (shared by every process).
+pub use bilbo_process::robot_model_code as model_code;
 
 /// The DMP method a wire method code names; `None` for `Linear`, which is not a DMP method
 /// (refinement steps only).
@@ -37,6 +31,7 @@ pub fn method_code(method: Method) -> MethodCode {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bilbo_config::RobotModel;
 
     #[test]
     fn every_method_maps_back_to_its_code_and_linear_is_no_dmp() {

@@ -11,17 +11,20 @@
 //! - [`notify`]: systemd's notify protocol (sd-notify), a no-op outside systemd.
 //! - [`log`]: tracing to journald when its socket exists, to stderr otherwise.
 //! - [`args`]: the command-line flags every process takes (domain, prefix, config).
+//! - [`robot`]: the configured robot model as its wire code.
 
 pub mod args;
 pub mod heartbeat;
 pub mod log;
 pub mod node;
 pub mod notify;
+pub mod robot;
 pub mod rt;
 pub mod signals;
 
 pub use args::StackArgs;
 pub use heartbeat::{HeartbeatSender, PeerWatch};
 pub use node::{NodeError, create_node};
+pub use robot::robot_model_code;
 pub use rt::{MonotonicClock, RtReport, RtSettings, monotonic_ns};
 pub use signals::Termination;

@@ -316,9 +316,6 @@ impl Stack {
         (s.seq > 0).then_some(s)
     }
 
-    /// Kept for symmetry with a cached reader (nothing is cached).
-    pub fn reset_status(&mut self) {}
-
     /// Waits until the control reports both arms holding.
     pub fn wait_holding(&mut self, timeout: Duration) {
         self.wait_for("both arms holding", timeout, |s| {

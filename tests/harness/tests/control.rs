@@ -266,8 +266,8 @@ fn the_daemon_restarted_after_kill_9_comes_up_cleanly() {
     let (mut s, _left, _right, control) = stack();
     s.proc(control).signal(libc::SIGKILL);
     let _ = s.proc(control).wait(T);
-    // Like bilboctl, the test lets go of the old daemon's status before the new one starts.
-    s.reset_status();
+    // `status()` opens and lets go each time, as bilboctl does, so the test never keeps the dead
+    // daemon's status service alive.
     let restarted = Instant::now();
     let again = s.spawn_control(&[]);
     s.wait_for("the restarted daemon's first status report", T, |s| {

@@ -77,14 +77,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn model_code(m: bilbo_config::RobotModel) -> RobotModelCode {
-    match m {
-        bilbo_config::RobotModel::Fer => RobotModelCode::Fer,
-        bilbo_config::RobotModel::Fr3 => RobotModelCode::Fr3,
-        bilbo_config::RobotModel::Fr3_2025 => RobotModelCode::Fr3_2025,
-    }
-}
-
 /// A setpoint stream without a new `seq` for this many ticks has lost its writer.
 const SETPOINT_SILENCE_TICKS: u64 = 100;
 
@@ -117,7 +109,7 @@ fn run(args: &Args) -> Result<(), String> {
         Arc::clone(&health),
         termination.clone(),
     )?;
-    let model = model_code(arm_config.robot);
+    let model = bilbo_process::robot_model_code(arm_config.robot);
     let result = match arm_config.backend {
         ArmBackendKind::Sim => {
             let sim = SimConfig {
