@@ -27,6 +27,18 @@ pub struct BilboConfig {
     pub control: ControlConfig,
     /// Episodes: action budgets, targets, the refinement step, settling.
     pub episode: bilbo_episode::EpisodeSettings,
+    /// Who may run the stack's processes and command it.
+    pub access: AccessConfig,
+}
+
+/// Who may join the stack (bilbo-process's `access` module: iceoryx2 0.10 lets only the user
+/// that created a stack open it, so the stack's boundary is one Unix user).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccessConfig {
+    /// The user every process and bilboctl must run as (a name from /etc/passwd or a uid);
+    /// empty: whoever starts the stack.
+    pub user: String,
 }
 
 /// bilbo-control's real-time threads and supervision.

@@ -54,6 +54,11 @@ macro_rules! wire_code {
                 }
             }
 
+            /// The variant with this [`name`](Self::name), if any.
+            pub fn from_name(name: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|v| v.name() == name)
+            }
+
             /// Decodes the code of field `at`, naming the field if the code is unknown.
             pub fn decode(code: u8, at: $crate::error::Field) -> Result<Self, $crate::error::WireError> {
                 Self::from_code(code).ok_or($crate::error::WireError::UnknownCode {

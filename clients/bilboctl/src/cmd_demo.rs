@@ -47,7 +47,7 @@ pub struct DemoArgs {
 }
 
 /// `YYYYMMDD-HHMMSS` (UTC) of now.
-fn timestamp() -> String {
+pub(crate) fn timestamp() -> String {
     let secs = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());

@@ -11,6 +11,8 @@ pub enum Failure {
     Negative(String),
     /// The stack is not there or did not answer (exit 3).
     Unavailable(String),
+    /// This user may not join the stack: another user's stack, or `access.user` (exit 4).
+    Denied(String),
 }
 
 impl Failure {
@@ -20,6 +22,7 @@ impl Failure {
             Failure::Input(_) => ExitCode::from(2),
             Failure::Negative(_) => ExitCode::from(1),
             Failure::Unavailable(_) => ExitCode::from(3),
+            Failure::Denied(_) => ExitCode::from(4),
         }
     }
 }
@@ -27,7 +30,10 @@ impl Failure {
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Failure::Input(m) | Failure::Negative(m) | Failure::Unavailable(m) => f.write_str(m),
+            Failure::Input(m)
+            | Failure::Negative(m)
+            | Failure::Unavailable(m)
+            | Failure::Denied(m) => f.write_str(m),
         }
     }
 }

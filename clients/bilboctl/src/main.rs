@@ -2,11 +2,13 @@
 //!
 //! Exit codes: 0 success; 1 the request was understood but its result is negative (a trajectory
 //! violates a limit, a plan cannot be made executable, a command was rejected, an episode did not
-//! succeed); 2 bad input (arguments, files, config); 3 the stack is not there or did not answer.
+//! succeed); 2 bad input (arguments, files, config); 3 the stack is not there or did not answer;
+//! 4 this user may not command the stack (another user's stack, or not `access.user`).
 
 mod cmd_config;
 mod cmd_demo;
 mod cmd_episode;
+mod cmd_experiment;
 mod cmd_metrics;
 mod cmd_plan;
 mod cmd_report;
@@ -56,6 +58,8 @@ enum Command {
     Report(cmd_report::ReportArgs),
     /// The simulated bag-opening demo: a private stack, one BILBO episode, a record, a summary.
     Demo(cmd_demo::DemoArgs),
+    /// The paper's experiment protocol on the surrogate bag, offline: figures and tables.
+    Experiment(cmd_experiment::ExperimentArgs),
     /// Start a whole stack in the foreground and supervise it.
     Up(cmd_up::UpArgs),
     /// Stop the stack `up` started.
@@ -79,6 +83,7 @@ fn main() -> ExitCode {
         Command::Metrics(a) => cmd_metrics::run(a),
         Command::Demo(a) => cmd_demo::run(a),
         Command::Report(a) => cmd_report::run(a),
+        Command::Experiment(a) => cmd_experiment::run(a),
         Command::Up(a) => cmd_up::run_up(a),
         Command::Down(a) => cmd_up::run_down(a),
         Command::Episode(a) => cmd_episode::run(a),

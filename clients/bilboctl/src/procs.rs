@@ -123,12 +123,16 @@ impl StackSpec {
             args.extend(self.arm_flags.iter().cloned());
             spawn(&mut procs, "bilbo-arm", &format!("arm-{arm}"), args)?;
         }
-        spawn(
-            &mut procs,
-            "bilbo-control",
-            "control",
-            self.with_overrides(),
-        )?;
+        // The control refuses episodes for another bag or state than the ones perception and
+        // the simulated bag were started with.
+        let mut control = self.with_overrides();
+        control.extend([
+            "--bag".to_owned(),
+            self.bag.clone(),
+            "--sim-state".to_owned(),
+            self.state.clone(),
+        ]);
+        spawn(&mut procs, "bilbo-control", "control", control)?;
         let mut planner = self.with_overrides();
         if let Some(d) = &self.demo {
             planner.extend(["--demo".to_owned(), d.display().to_string()]);

@@ -161,6 +161,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                     self.plan_id = plan_id;
                     self.start_tick = start_tick;
                     mine.plan_id.store(plan_id, Ordering::Relaxed);
+                    // The new plan's progress, not the last plan's index until its first sample.
+                    mine.sample.store(0, Ordering::Relaxed);
                     mine.samples.store(
                         self.plan.as_ref().map_or(0, |p| p.as_slice().len()) as u64,
                         Ordering::Relaxed,

@@ -19,6 +19,9 @@ use crate::shm_io::{arm_state_source, setpoint_sink};
 /// The 1 kHz period.
 pub const PERIOD_NS: u64 = 1_000_000;
 
+/// Successive arm states with the same commanded position before the streamer holds there.
+const STILL_STATES: u32 = 10;
+
 /// Everything one arm thread needs.
 #[derive(Debug, Clone)]
 pub struct ArmThreadConfig {
@@ -69,18 +72,43 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
     };
     let sink = setpoint_sink(&node, &c.names, arm, give_up)?;
     let mut source = arm_state_source(&node, &c.names, arm, give_up)?;
-    // The arm's first state: where it is commanded now is where the streamer holds.
+    // The arm's first state: where it is commanded now is where the streamer holds — once
+    // that command stands still. An arm that lost a previous daemon's stream runs on, on its
+    // controller's extrapolation, until the lost-packet rule stops it; a hold taken from a
+    // moving command would be a step back when it arrives, which the arm refuses as a limit
+    // violation it cannot recover from. So the same commanded position in
+    // `STILL_STATES` successive states first (an arm at rest shows it at once).
+    let mut still = 0u32;
+    let mut last: Option<bilbo_shm_types::ArmState> = None;
     let first = loop {
         let s = source.read();
         if s.validate_for(arm).is_ok() && !s.is_unset() {
-            break s;
+            match &last {
+                Some(l) if l.seq == s.seq => {}
+                Some(l) if l.q_commanded == s.q_commanded => still += 1,
+                _ => still = 0,
+            }
+            if last.is_none_or(|l| l.seq != s.seq) {
+                last = Some(s);
+            }
+            if still >= STILL_STATES {
+                break s;
+            }
         }
         if give_up() {
-            return Err(format!(
-                "{} arm: no valid state from its bilbo-arm within {} ms",
-                arm.name(),
-                c.arm_wait_ns / 1_000_000
-            ));
+            return Err(match last {
+                None => format!(
+                    "{} arm: no valid state from its bilbo-arm within {} ms",
+                    arm.name(),
+                    c.arm_wait_ns / 1_000_000
+                ),
+                Some(_) => format!(
+                    "{} arm: its commanded position did not stand still within {} ms (the \
+                     arm still moves on a previous stream)",
+                    arm.name(),
+                    c.arm_wait_ns / 1_000_000
+                ),
+            });
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     };

@@ -58,6 +58,12 @@ pub struct DaemonOptions {
     pub names: ServiceNames,
     /// The configuration.
     pub config: BilboConfig,
+    /// The bag the stack's perception measures: episodes for another bag are refused (None:
+    /// not checked).
+    pub stack_bag: Option<String>,
+    /// The simulated bag's initial state: episodes asking for the other are refused (None: a
+    /// real bag, not checked).
+    pub sim_state: Option<bilbo_shm_types::InitialState>,
 }
 
 /// A trajectory received and copied into the daemon's own buffers.
@@ -404,10 +410,14 @@ impl Daemon {
         self.shared.stop_requested.store(true, Ordering::Relaxed);
         // Give a running stop time to reach rest before the threads end.
         let deadline = monotonic_ns() + 10_000_000_000;
+        // The stop's records go on into the last episode's recording, finished at rest.
         while !self.arms_quiet() && monotonic_ns() < deadline {
+            self.drain_arm_threads(monotonic_ns());
             std::thread::sleep(CYCLE);
         }
         self.shared.exit.store(true, Ordering::Relaxed);
+        self.drain_arm_threads(monotonic_ns());
+        self.finish_recording(monotonic_ns(), true);
         notify::stopping("stopping: arms at rest");
         let _ = self.heartbeat.send(HealthStatus::Stopping, monotonic_ns());
         for (arm, handle) in self.threads.drain(..) {
@@ -577,9 +587,10 @@ impl Daemon {
                 self.rejected += 1;
                 let msg = format!("trajectory rejected on arrival: {e}");
                 self.fault(&msg, now);
+                self.forget_newest();
                 continue;
             }
-            let (Some(mut left), Some(mut right)) = (self.pool[0].pop(), self.pool[1].pop()) else {
+            let Some((mut left, mut right)) = self.free_buffers() else {
                 self.rejected += 1;
                 self.fault("trajectory dropped: both plan buffers are in use", now);
                 continue;
@@ -596,6 +607,7 @@ impl Daemon {
                     &format!("trajectory of {n} samples does not fit the buffers"),
                     now,
                 );
+                self.forget_newest();
                 continue;
             }
             if let Some(old) = self.newest.replace(Received {
@@ -606,6 +618,35 @@ impl Daemon {
                 self.pool[0].push(old.left);
                 self.pool[1].push(old.right);
             }
+        }
+    }
+
+    /// A pair of plan buffers for an arriving trajectory: a free one, or else the buffers of
+    /// the newest received trajectory that was never executed — the arriving one supersedes
+    /// it. (One pair stays with the arm threads, holding the last plan they streamed; without
+    /// this, a planner's late answer to an episode that had ended took the other pair, and the
+    /// next episode's plan was dropped as "both plan buffers are in use".)
+    fn free_buffers(&mut self) -> Option<(PlanBuffer, PlanBuffer)> {
+        match (self.pool[0].pop(), self.pool[1].pop()) {
+            (Some(l), Some(r)) => Some((l, r)),
+            (l, r) => {
+                if let Some(l) = l {
+                    self.pool[0].push(l);
+                }
+                if let Some(r) = r {
+                    self.pool[1].push(r);
+                }
+                self.newest.take().map(|old| (old.left, old.right))
+            }
+        }
+    }
+
+    /// Drops the trajectory received before one that was refused on arrival: the newest offer
+    /// is the one an `execute` means, so an older one must not run in its place.
+    fn forget_newest(&mut self) {
+        if let Some(old) = self.newest.take() {
+            self.pool[0].push(old.left);
+            self.pool[1].push(old.right);
         }
     }
 

@@ -66,6 +66,14 @@ pub const BAG_E: BagProfile = builtin("E", 0.53, -0.0131, 15.092, 550.0, 22.0);
 pub static BUILTIN_BAGS: [BagProfile; 5] = [BAG_A, BAG_B, BAG_C, BAG_D, BAG_E];
 
 impl BagProfile {
+    /// The gripper distances (m) the episode logic and the surrogate bag allow for this bag:
+    /// from 40 % of its width (closer, the grippers crush the rim) to the width less the
+    /// authors' 2 cm finger clearance (`gripper_distance_for_bag` in their scripts). One
+    /// definition, so the daemon's refinement range and the simulated bag's agree.
+    pub fn gripper_distance_range_m(&self) -> (f64, f64) {
+        (0.4 * self.width_m, self.width_m - 0.02)
+    }
+
     /// The built-in bag with this name ("A".."E", case-insensitive).
     pub fn builtin(name: &str) -> Option<&'static BagProfile> {
         BUILTIN_BAGS

@@ -60,7 +60,8 @@ impl RejectionCounts {
 /// The perception of one bag: marker frames in, [`BagMetricsMsg`] out.
 ///
 /// Frames must arrive with strictly increasing frame numbers and time stamps; the first
-/// accepted frame may have any. Accepted frames are also kept in a ring
+/// accepted frame may have any, and so may the first frame of a restarted source (a lower
+/// frame number with a later time stamp). Accepted frames are also kept in a ring
 /// ([`crate::SettledFrames`]) from which [`Perception::settled`] answers settled requests.
 #[derive(Debug, Clone)]
 pub struct Perception {
@@ -138,7 +139,12 @@ impl Perception {
         let frame_number = frame.frame_number;
         check_frame(frame)?;
         if let Some((last_accepted, last_t_ns)) = self.last_accepted {
-            if frame_number <= last_accepted {
+            // A frame number that went back while the time stamp went on is a restarted source
+            // numbering from its start again (a killed and restarted mocap process, Motive
+            // restarted): its frames are new, not replayed, and are taken from here on. A
+            // replayed or reordered frame also goes back in time and is still rejected.
+            let restarted = frame_number < last_accepted && frame.t_ns > last_t_ns;
+            if frame_number <= last_accepted && !restarted {
                 return Err(Rejection::OutOfOrder {
                     frame_number,
                     last_accepted,

@@ -187,7 +187,10 @@ impl SettledFrames {
         bag: &BagProfile,
         cfg: &MetricsConfig,
     ) -> SettledAnswer {
-        let id = request.request_id;
+        // The reply must carry a valid id even when the request's is not (0): a reply that
+        // fails its own validation would be dropped by the client as garbage, not read as a
+        // refusal.
+        let id = request.request_id.max(1);
         let without = |status, seen, outcome| SettledAnswer {
             reply: SettledReply::without_metrics(id, status, seen),
             outcome,

@@ -191,6 +191,37 @@ fn time_stamps_must_increase_like_frame_numbers() {
 }
 
 #[test]
+fn a_restarted_source_numbering_from_one_again_is_taken_but_a_replay_is_not() {
+    let mut p = perception();
+    let good = round_rim(1.0);
+    let at =
+        |n: u64, t_ns: u64| MarkerFrame::from_points(n, t_ns, MarkerSource::Sim, &good).unwrap();
+    p.process(&at(1866, 20_000_000_000)).unwrap();
+    // A replay of an older frame: its number and its time went back.
+    assert_eq!(
+        p.process(&at(725, 10_000_000_000)),
+        Err(Rejection::OutOfOrder {
+            frame_number: 725,
+            last_accepted: 1866
+        })
+    );
+    // The same number again, even later: a repeat, not a new source.
+    assert!(matches!(
+        p.process(&at(1866, 20_000_000_001)),
+        Err(Rejection::OutOfOrder { .. })
+    ));
+    // The source was killed and restarted: frames from 1 again, time stamps later.
+    p.process(&at(1, 21_000_000_000)).unwrap();
+    p.process(&at(2, 21_008_333_333)).unwrap();
+    assert!(matches!(
+        p.process(&at(2, 21_016_666_666)),
+        Err(Rejection::OutOfOrder { .. })
+    ));
+    assert_eq!(p.accepted(), 3);
+    assert_eq!(p.rejected().out_of_order, 3);
+}
+
+#[test]
 fn a_bad_bag_or_config_fails_at_construction() {
     let mut bag = bag_b();
     bag.area_max_cm2 = -1.0;

@@ -168,6 +168,12 @@ fn invalid_requests_fail_with_their_reason() {
         );
         a.reply.validate().unwrap();
     }
+    // A request id of 0 is invalid too; the refusal still carries a valid id.
+    let a = p.settled(&SettledRequest::new(0, 1, 0));
+    assert_eq!(a.reply.status().unwrap(), SettledStatus::Failed);
+    assert_eq!(a.reply.request_id, 1);
+    assert!(matches!(a.outcome, SettledOutcome::InvalidRequest(_)));
+    a.reply.validate().unwrap();
 }
 
 #[test]

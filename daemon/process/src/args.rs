@@ -29,8 +29,13 @@ impl StackArgs {
         ServiceNames::new(&self.prefix).map_err(|e| format!("--prefix {:?}: {e}", self.prefix))
     }
 
-    /// The configuration: embedded defaults, then `--config`, then each `--set`.
+    /// The configuration: embedded defaults, then `--config`, then each `--set`; and this
+    /// process must run as its `access.user` when one is set ([`crate::access`]).
     pub fn load_config(&self) -> Result<bilbo_config::LoadedConfig, String> {
-        bilbo_config::load(self.config.as_deref(), &self.overrides).map_err(|e| e.to_string())
+        let loaded = bilbo_config::load(self.config.as_deref(), &self.overrides)
+            .map_err(|e| e.to_string())?;
+        crate::access::check_configured_user(&loaded.config.access.user)
+            .map_err(|e| e.to_string())?;
+        Ok(loaded)
     }
 }

@@ -1,5 +1,7 @@
 //! The plumbing every bilbo process binary shares, so that each binary stays a thin shell:
 //!
+//! - [`access`]: who may join a stack (its Unix user), checked before a node is created, and
+//!   the domain's shared memory restricted to that user after.
 //! - [`node`]: an iceoryx2 node in the stack's domain, with iceoryx2's own signal handling off
 //!   (iceoryx2.md trap 8: a node that handles SIGTERM itself swallows it unless `wait` is
 //!   polled; we poll our own flag instead).
@@ -13,6 +15,7 @@
 //! - [`args`]: the command-line flags every process takes (domain, prefix, config).
 //! - [`robot`]: the configured robot model as its wire code.
 
+pub mod access;
 pub mod args;
 pub mod heartbeat;
 pub mod log;

@@ -14,6 +14,9 @@ pub struct NodeError {
     pub domain: Option<String>,
     /// Why.
     pub reason: String,
+    /// Refused by the access checks ([`crate::access`]): another user's stack, or an unsafe
+    /// iceoryx2 directory.
+    pub denied: bool,
 }
 
 /// A node named `name` in `domain` (iceoryx2's default domain when `None`), with iceoryx2's
@@ -23,17 +26,24 @@ pub fn create_node(domain: Option<&str>, name: &str) -> Result<Node<ipc::Service
         name: name.to_owned(),
         domain: domain.map(str::to_owned),
         reason,
+        denied: false,
     };
+    crate::access::before_node(domain).map_err(|e| NodeError {
+        denied: true,
+        ..fail(e.to_string())
+    })?;
     let node_name = NodeName::new(name).map_err(|e| fail(format!("bad node name: {e:?}")))?;
     let builder = NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled);
-    match domain {
+    let node = match domain {
         Some(d) => {
             let config = domain_config(d).map_err(|e| fail(e.to_string()))?;
             builder.config(&config).create::<ipc::Service>()
         }
         None => builder.create::<ipc::Service>(),
     }
-    .map_err(|e| fail(format!("{e:?}")))
+    .map_err(|e| fail(format!("{e:?}")))?;
+    crate::access::after_node(domain).map_err(|e| fail(e.to_string()))?;
+    Ok(node)
 }

@@ -180,9 +180,10 @@ pub fn default_params(bag: &str) -> Option<SurrogateParams> {
             min_sample_gap_s: 5e-4,
             max_sample_gap_s: 0.1,
         },
-        // From 40 % of the width (grippers 15 cm apart for bag A) to the width less the
-        // authors' 2 cm finger clearance (`gripper_distance_for_bag`).
-        gripper_distance_range_m: [0.4 * w, w - 0.02],
+        gripper_distance_range_m: {
+            let (min, max) = profile.gripper_distance_range_m();
+            [min, max]
+        },
         shut_gap_m: 0.01,
         initial_jitter: DEFAULT_INITIAL_JITTER,
         markers: MarkerParams {

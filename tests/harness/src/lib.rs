@@ -11,7 +11,13 @@
 //! Run `cargo build --workspace --bins` first when testing this package alone.
 #![allow(clippy::unwrap_used, clippy::missing_panics_doc)]
 
+pub mod cli;
+pub mod events;
+pub mod faults;
+pub mod full;
 pub mod motion;
+pub mod safety;
+pub mod soak;
 pub mod stack;
 
 pub use motion::{quintic_move, to_samples};

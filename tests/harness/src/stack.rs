@@ -340,27 +340,47 @@ impl Stack {
 
     /// Sends an episode command and waits (≤ 10 s) for the reply.
     pub fn command(&mut self, make: impl FnOnce(u64) -> EpisodeCommand) -> EpisodeReply {
+        self.try_command(make, Duration::from_secs(10))
+            .unwrap_or_else(|e| panic!("{e}\n{}", self.logs()))
+    }
+
+    /// Sends an episode command and waits up to `timeout` for the reply; Err says what failed
+    /// (for callers that report instead of panicking, such as the soak).
+    pub fn try_command(
+        &mut self,
+        make: impl FnOnce(u64) -> EpisodeCommand,
+        timeout: Duration,
+    ) -> Result<EpisodeReply, String> {
         if self.episode.is_none() {
-            let service = open::episode(self.node(), &self.names).unwrap();
-            let client = service.client_builder().create().unwrap();
+            let service = open::episode(self.node(), &self.names)
+                .map_err(|e| format!("the episode service: {e}"))?;
+            let client = service
+                .client_builder()
+                .create()
+                .map_err(|e| format!("episode client: {e:?}"))?;
             self.episode = Some((service, client));
         }
         self.request_id += 1;
         let cmd = make(self.request_id);
         let (_, client) = self.episode.as_ref().unwrap();
-        let pending = client.send_copy(cmd).unwrap();
-        let deadline = Instant::now() + Duration::from_secs(10);
+        let pending = client
+            .send_copy(cmd)
+            .map_err(|e| format!("{cmd:?} not sent: {e:?}"))?;
+        let deadline = Instant::now() + timeout;
         loop {
-            if let Some(r) = pending.receive().unwrap() {
+            if let Some(r) = pending
+                .receive()
+                .map_err(|e| format!("reply to {cmd:?}: {e:?}"))?
+            {
                 let reply = *r.payload();
-                reply.validate().expect("a valid reply");
-                return reply;
+                reply
+                    .validate()
+                    .map_err(|e| format!("invalid reply to {cmd:?}: {e}"))?;
+                return Ok(reply);
             }
-            assert!(
-                Instant::now() < deadline,
-                "no reply to {cmd:?}\n{}",
-                self.logs()
-            );
+            if Instant::now() > deadline {
+                return Err(format!("no reply to {cmd:?} within {timeout:?}"));
+            }
             std::thread::sleep(Duration::from_millis(2));
         }
     }

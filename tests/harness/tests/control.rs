@@ -293,3 +293,41 @@ fn the_daemon_restarted_after_kill_9_comes_up_cleanly() {
     s.proc(again).signal(libc::SIGTERM);
     assert!(s.proc(again).wait(T).success());
 }
+
+/// A stack started for one bag and simulated state (`bilboctl up --bag A --state hard` hands
+/// both to the control) refuses episodes asking for another, naming both and the fix; the
+/// stack's own bag and state (any case) are accepted.
+#[test]
+fn episodes_for_another_bag_or_state_than_the_stacks_are_refused() {
+    use bilbo_shm_types::{EpisodeMode, InitialState, Name};
+    let mut s = Stack::new();
+    s.spawn_arm("left", &[]);
+    s.spawn_arm("right", &[]);
+    s.spawn_control(&["--bag", "A", "--sim-state", "hard"]);
+    s.wait_holding(T);
+    let mut start = |bag: &str, state| {
+        let bag = Name::new(bag).unwrap();
+        let reply = s.command(|id| {
+            EpisodeCommand::start(id, bag, state, EpisodeMode::Bilbo, MethodCode::Opt)
+        });
+        (reply.status, reply.text.as_str().unwrap().to_owned())
+    };
+    let rejected = |(status, text): (u8, String)| {
+        assert_eq!(status, ReplyStatus::Rejected.code(), "{text}");
+        text
+    };
+    let other_bag = rejected(start("B", InitialState::Hard));
+    assert!(
+        other_bag.contains("measures bag A, not B") && other_bag.contains("bilboctl up --bag B"),
+        "{other_bag}"
+    );
+    let other_state = rejected(start("A", InitialState::Easy));
+    assert!(
+        other_state.contains("in the hard state, not easy") && other_state.contains("--state easy"),
+        "{other_state}"
+    );
+    let (status, own) = start("a", InitialState::Hard);
+    assert_eq!(status, ReplyStatus::Accepted.code(), "{own}");
+    let abort = s.command(|id| EpisodeCommand::simple(id, CommandCode::Abort));
+    assert_eq!(abort.status, ReplyStatus::Accepted.code());
+}

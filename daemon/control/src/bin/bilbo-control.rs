@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use bilbo_control::{Daemon, DaemonOptions};
 use bilbo_process::{StackArgs, Termination};
+use bilbo_shm_types::InitialState;
 use clap::Parser;
 
 /// The bilbo control daemon: streams verified trajectories to both arms at 1 kHz.
@@ -12,6 +13,14 @@ use clap::Parser;
 struct Args {
     #[command(flatten)]
     stack: StackArgs,
+    /// The bag this stack's perception measures (its `--bag`): an episode for another bag is
+    /// refused, since its metrics would be ratios against the wrong bag's demonstration.
+    #[arg(long, value_name = "NAME")]
+    bag: Option<String>,
+    /// The simulated bag's initial state (bilbo-sim-mocap's `--state`): an episode asking for
+    /// the other state is refused. Absent with a real bag, whose state the operator arranges.
+    #[arg(long, value_name = "easy|hard")]
+    sim_state: Option<String>,
 }
 
 fn main() -> ExitCode {
@@ -34,6 +43,15 @@ fn run(args: &Args) -> Result<(), String> {
         domain: args.stack.domain.clone(),
         names: args.stack.names()?,
         config: loaded.config,
+        stack_bag: args.bag.clone(),
+        sim_state: args
+            .sim_state
+            .as_deref()
+            .map(|s| {
+                InitialState::from_name(s)
+                    .ok_or_else(|| format!("--sim-state {s:?}: expected easy or hard"))
+            })
+            .transpose()?,
     };
     let daemon = Daemon::start(options, termination)?;
     daemon.run()

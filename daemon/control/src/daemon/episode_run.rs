@@ -39,7 +39,13 @@ pub(super) struct Recording {
     recorder: Option<bilbo_recording::Recorder<std::io::BufWriter<std::fs::File>>>,
     pub(super) path: std::path::PathBuf,
     episode_id: u64,
+    /// When the outcome was written: from then on the file is finished as soon as both arms
+    /// hold (see [`Daemon::finish_recording`]).
+    ended_ns: Option<u64>,
 }
+
+/// The longest a recording stays open after its outcome, waiting for the arms to hold.
+const RECORD_AFTER_END_NS: u64 = 60_000_000_000;
 
 impl Recording {
     fn write(
@@ -107,6 +113,21 @@ impl Recording {
             }
         }
     }
+}
+
+/// `dir/<stem>.mcap`, or the first of `dir/<stem>-2.mcap`, `-3`, ... that does not exist yet:
+/// a restarted daemon numbers its episodes from 1 again, and its recordings must not overwrite
+/// those of the daemon before it (the recorder truncates) — least of all the one a killed
+/// daemon left behind, which is all there is of that episode.
+fn unused_path(dir: &std::path::Path, stem: &str) -> std::path::PathBuf {
+    let first = dir.join(format!("{stem}.mcap"));
+    if !first.exists() {
+        return first;
+    }
+    (2u32..)
+        .map(|n| dir.join(format!("{stem}-{n}.mcap")))
+        .find(|p| !p.exists())
+        .unwrap_or(first)
 }
 
 fn observation_record(o: &Observation) -> bilbo_recording::Observation {
@@ -224,9 +245,26 @@ impl Daemon {
             bilbo_shm_types::Field::new("EpisodeCommand", "state"),
         )
         .map_err(|e| e.to_string())?;
-        // The gripper distances a bag allows: the rim (perimeter 2w) held flat is w apart less
-        // the fingers' clearance; closer than 0.4 w the grippers crush it (the surrogate's range).
-        let range = (0.4 * bag.width_m, bag.width_m - 0.02);
+        if let Some(measured) = &self.options.stack_bag
+            && !measured.eq_ignore_ascii_case(&bag_name)
+        {
+            return Err(format!(
+                "refused: this stack's perception measures bag {measured}, not {bag_name}; \
+                 restart it for bag {bag_name} (`bilboctl down`, `bilboctl up --bag {bag_name}`)"
+            ));
+        }
+        if let Some(simulated) = self.options.sim_state
+            && simulated != state
+        {
+            return Err(format!(
+                "refused: the simulated bag starts every episode in the {} state, not {}; \
+                 restart the stack with `--state {}`",
+                simulated.name(),
+                state.name(),
+                state.name()
+            ));
+        }
+        let range = bag.gripper_distance_range_m();
         let episode = Episode::new(mode_of(mode), &self.options.config.episode, range)
             .map_err(|e| format!("refused: {e}"))?;
         if self.planner_client.is_none() || self.settled_client.is_none() {
@@ -249,14 +287,18 @@ impl Daemon {
             last_metrics: None,
             last_observation: None,
         };
-        // The recording starts with the episode.
+        // The recording starts with the episode (the last one's is finished: the arms hold).
+        self.finish_recording(now, true);
         let dir = std::path::PathBuf::from(&self.options.config.control.recording_dir);
-        let path = dir.join(format!(
-            "episode-{id}-{bag_name}-{}-{}-{}.mcap",
-            state.name(),
-            mode.name(),
-            method.name()
-        ));
+        let path = unused_path(
+            &dir,
+            &format!(
+                "episode-{id}-{bag_name}-{}-{}-{}",
+                state.name(),
+                mode.name(),
+                method.name()
+            ),
+        );
         let e = &self.options.config.episode;
         let info = bilbo_recording::EpisodeInfo::new(
             id,
@@ -290,6 +332,7 @@ impl Daemon {
                     recorder: Some(r),
                     path: path.clone(),
                     episode_id: id,
+                    ended_ns: None,
                 });
             }
             Err(e) => {
@@ -345,7 +388,7 @@ impl Daemon {
         self.supervisor.set_bounds(self.bounds);
         self.event_for(&run, kind, run.last_metrics.as_ref(), &text, now);
         tracing::info!("{text}");
-        if let Some(mut rec) = self.recorder.take() {
+        if let Some(rec) = &mut self.recorder {
             let outcome = bilbo_recording::Outcome {
                 t_ns: now,
                 episode_id: run.id,
@@ -359,8 +402,34 @@ impl Daemon {
                 final_observation: run.last_observation.as_ref().map(observation_record),
             };
             rec.write(|r| r.outcome(&outcome));
+            rec.ended_ns = Some(now);
+        }
+        self.finish_recording(now, false);
+    }
+
+    /// Finishes the recording of the episode that ended once both arms hold (`force`: now).
+    /// An episode aborted by a fault or the operator ends while both arms begin their
+    /// synchronised stop; the stop's setpoints, the arms' states and any fault until they hold
+    /// belong to the episode's record, so the file stays open until then (at most
+    /// [`RECORD_AFTER_END_NS`]). Called every supervisor cycle, before a new episode starts,
+    /// and when the daemon exits.
+    pub(super) fn finish_recording(&mut self, now: u64, force: bool) {
+        let Some(ended) = self.recorder.as_ref().and_then(|r| r.ended_ns) else {
+            return;
+        };
+        let at_rest = self.shared.arms.iter().all(|a| {
+            matches!(
+                a.mode(),
+                LoopMode::Holding | LoopMode::Faulted | LoopMode::Ended
+            )
+        });
+        if !(force || at_rest || now.saturating_sub(ended) > RECORD_AFTER_END_NS) {
+            return;
+        }
+        if let Some(rec) = self.recorder.take() {
+            let id = rec.episode_id;
             if let Some(path) = rec.finish() {
-                tracing::info!("episode {} recorded in {}", run.id, path.display());
+                tracing::info!("episode {id} recorded in {}", path.display());
             }
         }
     }
@@ -440,6 +509,7 @@ impl Daemon {
     /// One supervisor cycle of the running episode.
     pub(super) fn step_episode(&mut self, now: u64) {
         let Some(mut run) = self.run.take() else {
+            self.finish_recording(now, false);
             return;
         };
         let next = self.advance(&mut run, now);
@@ -536,11 +606,11 @@ impl Daemon {
                     Ok(Some(r)) => *r.payload(),
                     Ok(None) => return None,
                     Err(e) => {
-                        return Some((EpisodePhase::Aborted, format!("planner reply: {e:?}")));
+                        return self.peer_fault(format!("planner reply: {e:?}"), now);
                     }
                 };
                 if let Err(e) = reply.validate() {
-                    return Some((EpisodePhase::Aborted, format!("invalid planner reply: {e}")));
+                    return self.peer_fault(format!("invalid planner reply: {e}"), now);
                 }
                 if reply.request_id != *request_id {
                     return None;
@@ -558,13 +628,13 @@ impl Daemon {
                     rx.header.plan_id == reply.plan_id && rx.header.request_id == *request_id
                 });
                 if !matches {
-                    return Some((
-                        EpisodePhase::Aborted,
+                    return self.peer_fault(
                         format!(
                             "plan {} was announced but its trajectory did not arrive",
                             reply.plan_id
                         ),
-                    ));
+                        now,
+                    );
                 }
                 let header = self.newest.as_ref().map(|rx| rx.header);
                 match self.execute() {
@@ -584,7 +654,7 @@ impl Daemon {
                     }
                     Err(msg) => {
                         self.rejected += 1;
-                        Some((EpisodePhase::Aborted, msg))
+                        self.peer_fault(msg, now)
                     }
                 }
             }
@@ -624,6 +694,14 @@ impl Daemon {
                 None
             }
         }
+    }
+
+    /// What the planner sent cannot be used: a fault (published, and in the episode's
+    /// recording, as a trajectory refused outside an episode is), and the episode is aborted
+    /// with it as the reason.
+    fn peer_fault(&mut self, msg: String, now: u64) -> Option<(EpisodePhase, String)> {
+        self.fault(&msg, now);
+        Some((EpisodePhase::Aborted, msg))
     }
 
     /// The settled metrics are in: decide the next step.
@@ -792,5 +870,43 @@ impl Daemon {
                 "no episode yet".into(),
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    #[test]
+    fn a_taken_recording_name_gets_the_next_free_suffix() {
+        struct Dir(std::path::PathBuf);
+        impl Drop for Dir {
+            fn drop(&mut self) {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+        impl Dir {
+            fn path(&self) -> &std::path::Path {
+                &self.0
+            }
+        }
+        let dir =
+            Dir(std::env::temp_dir()
+                .join(format!("bilbo-control-unused-path-{}", std::process::id())));
+        std::fs::create_dir_all(dir.path()).unwrap();
+        let first = super::unused_path(dir.path(), "episode-1-A-hard-bilbo-opt");
+        assert_eq!(first, dir.path().join("episode-1-A-hard-bilbo-opt.mcap"));
+        std::fs::write(&first, b"a killed daemon's recording").unwrap();
+        let second = super::unused_path(dir.path(), "episode-1-A-hard-bilbo-opt");
+        assert_eq!(second, dir.path().join("episode-1-A-hard-bilbo-opt-2.mcap"));
+        std::fs::write(&second, b"").unwrap();
+        assert_eq!(
+            super::unused_path(dir.path(), "episode-1-A-hard-bilbo-opt"),
+            dir.path().join("episode-1-A-hard-bilbo-opt-3.mcap")
+        );
+        assert_eq!(
+            std::fs::read(&first).unwrap(),
+            b"a killed daemon's recording"
+        );
     }
 }

@@ -28,7 +28,7 @@ use bilbo_shm_types::{
 };
 use clap::{Parser, ValueEnum};
 use iceoryx2::prelude::PortFactory;
-use shell::{create_node, heartbeat_publisher, monotonic_ns};
+use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The file formats the replay reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -146,7 +146,7 @@ fn run(args: &Args) -> Result<(), String> {
 
     while service.dynamic_config().number_of_subscribers() < args.wait_subscribers {
         beat(&mut health)?;
-        if node.wait(Duration::from_millis(10)).is_err() {
+        if !keep_running(&node, Duration::from_millis(10)) {
             stop(&mut health);
             return Ok(());
         }
@@ -179,7 +179,7 @@ fn run(args: &Args) -> Result<(), String> {
             } else {
                 (due - now).min(Duration::from_millis(10))
             };
-            if node.wait(wait).is_err() {
+            if !keep_running(&node, wait) {
                 break 'frames;
             }
             if args.fast || start.elapsed() >= due {

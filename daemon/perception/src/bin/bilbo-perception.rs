@@ -16,7 +16,7 @@ use std::time::Duration;
 use bilbo_perception::{Health, LogThrottle, Perception, SettledOutcome};
 use bilbo_shm_types::{ProcessKind, ServiceNames, open, qos};
 use clap::Parser;
-use shell::{create_node, heartbeat_publisher, monotonic_ns};
+use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The perception process: marker frames in, bag metrics and settled metrics out.
 #[derive(Debug, Parser)]
@@ -49,6 +49,7 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<(), String> {
     let loaded = bilbo_config::load(args.config.as_deref(), &[]).map_err(|e| e.to_string())?;
     let config = loaded.config;
+    bilbo_process::access::check_configured_user(&config.access.user).map_err(|e| e.to_string())?;
     let bag = config.bag(&args.bag).ok_or_else(|| {
         format!(
             "unknown bag {:?}; known: {}",
@@ -133,7 +134,7 @@ fn run(args: &Args) -> Result<(), String> {
                 .send_copy(beat)
                 .map_err(|e| format!("publish heartbeat: {e:?}"))?;
         }
-        if node.wait(Duration::from_millis(1)).is_err() {
+        if !keep_running(&node, Duration::from_millis(1)) {
             break;
         }
     }

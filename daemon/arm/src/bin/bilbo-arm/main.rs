@@ -179,6 +179,63 @@ fn spawn_heartbeat(
         .map_err(|e| format!("cannot spawn the heartbeat thread: {e}"))
 }
 
+/// The arm-state blackboard's writer side (kept together: the entry lives as long as its port).
+type StateEnds = (
+    open::Blackboard<ipc::Service>,
+    iceoryx2::port::writer::Writer<ipc::Service, u32>,
+    iceoryx2::port::writer::EntryHandleMut<ipc::Service, u32, bilbo_shm_types::ArmState>,
+);
+
+/// How long a restarted arm waits for the state blackboard of a predecessor to be released.
+const STATE_BLACKBOARD_WAIT: Duration = Duration::from_secs(5);
+
+/// Creates this arm's state blackboard, or opens the one that exists. An arm process that was
+/// killed leaves its entry taken in a blackboard that lives on while readers hold it (iceoryx2
+/// 0.10 releases an entry's writer only when its handle is dropped), so a restarted arm waits a
+/// while for the readers (bilbo-control, the mocap source) to let go, then fails saying so.
+fn state_blackboard(
+    node: &iceoryx2::node::Node<ipc::Service>,
+    names: &ServiceNames,
+    arm: Arm,
+) -> Result<StateEnds, String> {
+    let started = std::time::Instant::now();
+    loop {
+        let board = match open::create_arm_state_blackboard(node, names, arm) {
+            Ok(b) => b,
+            Err(create) => open::open_arm_state_blackboard(node, names, arm).map_err(|open| {
+                format!(
+                    "{} arm state blackboard: cannot create ({create}) nor open ({open})",
+                    arm.name()
+                )
+            })?,
+        };
+        let writer = board.writer_builder().create().map_err(|e| {
+            format!(
+                "{} arm state writer: {e:?} (is another bilbo-arm --arm {} running?)",
+                arm.name(),
+                arm.name()
+            )
+        })?;
+        match writer.entry::<bilbo_shm_types::ArmState>(&BLACKBOARD_KEY) {
+            Ok(entry) => return Ok((board, writer, entry)),
+            Err(e) if started.elapsed() > STATE_BLACKBOARD_WAIT => {
+                return Err(format!(
+                    "{} arm state entry: {e:?} (a killed bilbo-arm --arm {} still holds it; it is \
+                     released once every reader lets go of the blackboard: restart bilbo-control \
+                     and the mocap source)",
+                    arm.name(),
+                    arm.name()
+                ));
+            }
+            Err(_) => {
+                drop(writer);
+                drop(board);
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+    }
+}
+
 /// The setpoint blackboard's reader side (kept together: the entry lives as long as its port).
 type SetpointEnds = (
     open::Blackboard<ipc::Service>,
@@ -194,6 +251,38 @@ struct Intake {
     prev_q: Option<bilbo_shm_types::Joints>,
     rebuilt: u64,
     bad: u64,
+    /// Counts the setpoint streams: +1 whenever a writer appears (connected, or numbering
+    /// from 1 again). See [`recoverable`].
+    generation: u64,
+    /// Added to every `seq` before the driver sees it, so that its sequence goes on increasing
+    /// across streams: a restarted daemon numbers from 1 again, and the driver takes only a
+    /// `seq` newer than every one it consumed (a repeat is a lost packet), so without it the
+    /// new stream would be dropped until it passed the old one's count.
+    seq_base: u64,
+    /// The last `seq` handed to the driver (with its base).
+    driver_seq: u64,
+    /// The `seq` the blackboard held when this process (re)connected to it (None: not read
+    /// yet); the stream begins with the first one after it.
+    at_connect: Option<u64>,
+}
+
+impl Intake {
+    /// A new writer's stream begins.
+    fn new_stream(&mut self) {
+        self.generation += 1;
+        self.seq_base = self.driver_seq;
+    }
+}
+
+/// Whether an arm in error may be recovered for a new setpoint stream (one that appeared after
+/// the last setpoint the arm executed): only when the error came from losing the old stream —
+/// the last command before the fault was the controller's own extrapolation of a missing packet
+/// (`lost_in_row` > 0: the writer died or froze), never a setpoint the arm was sent. FCI's `automaticErrorRecovery` leaves the arm idle where it was
+/// last commanded, and it then takes a motion only if its first setpoint is exactly there (the
+/// start-pose check), which a restarted daemon's hold is (it starts from the arm's reported
+/// `q_d`) and a resumed, frozen daemon's stream is not — unless it was holding still.
+fn recoverable(state: &bilbo_arm::ArmState) -> bool {
+    state.mode == bilbo_arm::ArmMode::Error && state.lost_in_row > 0
 }
 
 /// The arm's ports and buffers.
@@ -227,25 +316,7 @@ impl<'a> ArmProcess<'a> {
             &format!("bilbo-arm-{}", arm.name()),
         )
         .map_err(|e| e.to_string())?;
-        let board = match open::create_arm_state_blackboard(&node, names, arm) {
-            Ok(b) => b,
-            Err(create) => open::open_arm_state_blackboard(&node, names, arm).map_err(|open| {
-                format!(
-                    "{} arm state blackboard: cannot create ({create}) nor open ({open})",
-                    arm.name()
-                )
-            })?,
-        };
-        let writer = board.writer_builder().create().map_err(|e| {
-            format!(
-                "{} arm state writer: {e:?} (is another bilbo-arm --arm {} running?)",
-                arm.name(),
-                arm.name()
-            )
-        })?;
-        let state_out = writer
-            .entry::<bilbo_shm_types::ArmState>(&BLACKBOARD_KEY)
-            .map_err(|e| format!("arm state entry: {e:?}"))?;
+        let (board, writer, state_out) = state_blackboard(&node, names, arm)?;
         // Room for the depth, a full history rebuild and more.
         let capacity = (4 * args.jitter_depth as usize).max(256);
         let jitter = JitterBuffer::new(capacity, args.jitter_depth).map_err(|e| e.to_string())?;
@@ -283,9 +354,48 @@ impl<'a> ArmProcess<'a> {
         let Ok(entry) = reader.entry::<JointSetpoint>(&BLACKBOARD_KEY) else {
             return;
         };
-        tracing::info!("{} arm: setpoint stream connected", self.arm.name());
         self.jitter.reset();
         self.setpoint_in = Some((board, reader, entry));
+    }
+
+    /// Clears an error the lost stream caused, for the new stream (see [`recoverable`]).
+    fn recover_for_new_stream<D: ArmDriver>(
+        &self,
+        driver: &mut D,
+        state: &bilbo_arm::ArmState,
+    ) -> Result<(), String> {
+        if !recoverable(state) {
+            return Ok(());
+        }
+        driver
+            .recover()
+            .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+        tracing::warn!(
+            "{} arm: recovered from {} (the lost setpoint stream's) for a new stream; it holds \
+             at its last command and takes a motion only from there",
+            self.arm.name(),
+            state
+                .fault
+                .as_ref()
+                .map_or_else(|| state.errors.to_string(), ToString::to_string)
+        );
+        Ok(())
+    }
+
+    /// The writer is gone or frozen: let go of its service so a restarted daemon can create a
+    /// fresh one; reconnect when it exists again (a frozen one's is found again at once, and
+    /// let go again while it stays silent).
+    fn let_go(&mut self, st: &mut Intake) {
+        if st.last_in_seq > 0 {
+            tracing::warn!(
+                "{} arm: the setpoint stream went silent; reconnecting",
+                self.arm.name()
+            );
+        }
+        self.setpoint_in = None;
+        st.last_in_seq = 0;
+        st.prev_q = None;
+        self.jitter.reset();
     }
 
     /// Reads the newest setpoint: connects to the stream, notices a restarted or vanished
@@ -295,30 +405,44 @@ impl<'a> ArmProcess<'a> {
         if self.setpoint_in.is_none() && tick.is_multiple_of(10) {
             self.connect_setpoints();
             st.last_new_tick = tick;
+            st.at_connect = None;
         }
         let Some((_, _, entry)) = &self.setpoint_in else {
             return;
         };
         let sp = *entry.get();
+        if st.last_in_seq == 0 {
+            // Just connected: what the blackboard holds now is the last thing its writer wrote,
+            // perhaps long ago (a frozen daemon's blackboard lives on); only a write after it
+            // shows a writer that is alive, and begins its stream.
+            match st.at_connect {
+                None => {
+                    st.at_connect = Some(sp.seq);
+                    return;
+                }
+                Some(seq) if seq == sp.seq => {
+                    if tick.saturating_sub(st.last_new_tick) > SETPOINT_SILENCE_TICKS {
+                        self.let_go(st);
+                    }
+                    return;
+                }
+                Some(_) => {
+                    tracing::info!("{} arm: setpoint stream connected", self.arm.name());
+                    st.new_stream();
+                }
+            }
+        }
         if sp.seq < st.last_in_seq {
             // A new writer (the daemon restarted): a new stream.
             st.last_in_seq = 0;
             st.prev_q = None;
+            st.new_stream();
             self.jitter.reset();
         }
         if sp.seq != st.last_in_seq {
             st.last_new_tick = tick;
         } else if tick.saturating_sub(st.last_new_tick) > SETPOINT_SILENCE_TICKS {
-            // The writer is gone: let go of its service so a restarted daemon can create a
-            // fresh one; reconnect when it exists again.
-            tracing::warn!(
-                "{} arm: the setpoint stream went silent; reconnecting",
-                self.arm.name()
-            );
-            self.setpoint_in = None;
-            st.last_in_seq = 0;
-            st.prev_q = None;
-            self.jitter.reset();
+            self.let_go(st);
             return;
         }
         if sp.validate().is_err() {
@@ -341,24 +465,27 @@ impl<'a> ArmProcess<'a> {
             st.rebuilt += missed.min(SETPOINT_HISTORY) as u64;
             for back in (1..=missed.min(SETPOINT_HISTORY)).rev() {
                 if let Some(earlier) = wire::earlier(&sp, back, st.prev_q) {
-                    self.accept(earlier);
+                    self.accept(earlier, st);
                     st.prev_q = Some(earlier.q);
                 }
             }
         }
         st.last_in_seq = sp.seq;
         st.prev_q = Some(sp.q);
-        self.accept(sp);
+        self.accept(sp, st);
     }
 
     /// One setpoint into the jitter buffer (and the record).
-    fn accept(&mut self, sp: JointSetpoint) {
+    fn accept(&mut self, sp: JointSetpoint, st: &mut Intake) {
         if let Some((_, buf)) = &mut self.record
             && buf.len() < buf.capacity()
         {
             buf.push(sp);
         }
-        let _ = self.jitter.push(wire::setpoint(&sp));
+        let mut for_driver = wire::setpoint(&sp);
+        for_driver.seq += st.seq_base;
+        st.driver_seq = for_driver.seq;
+        let _ = self.jitter.push(for_driver);
     }
 
     fn run<D: ArmDriver>(
@@ -382,6 +509,8 @@ impl<'a> ArmProcess<'a> {
         let mut tick = 0u64;
         let mut intake = Intake::default();
         let mut faulted = false;
+        // The stream generation of the last setpoint handed to the arm while not in error.
+        let mut executed_generation = 0u64;
         health.state.store(1, Ordering::Relaxed);
         while termination.requested().is_none() {
             if paced_here {
@@ -394,10 +523,13 @@ impl<'a> ArmProcess<'a> {
                 // does not stall with the PC; it extrapolates the packets it did not get), so
                 // run them — with what the jitter buffer holds for them, or nothing.
                 for skipped in (wake.tick - wake.skipped)..wake.tick {
-                    driver
+                    let state = driver
                         .read_state()
                         .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
                     let due = self.jitter.pop_for_tick(skipped);
+                    if due.is_some() && state.mode != bilbo_arm::ArmMode::Error {
+                        executed_generation = intake.generation;
+                    }
                     driver
                         .command(due.as_ref())
                         .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
@@ -410,16 +542,18 @@ impl<'a> ArmProcess<'a> {
             let state = driver
                 .read_state()
                 .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+            if intake.generation > executed_generation && recoverable(&state) {
+                // Takes effect from this cycle's command on (the state below is the one the
+                // cycle opened with; the next shows the arm idle).
+                self.recover_for_new_stream(driver, &state)?;
+                executed_generation = intake.generation;
+            }
             seq += 1;
             let now = monotonic_ns();
-            self.state_out.update_with_copy(wire::arm_state(
-                &state,
-                self.arm,
-                self.model,
-                self.backend,
-                seq,
-                now,
-            ));
+            let mut out = wire::arm_state(&state, self.arm, self.model, self.backend, seq, now);
+            // In the current stream's numbering (0: none of it consumed yet).
+            out.last_setpoint_seq = out.last_setpoint_seq.saturating_sub(intake.seq_base);
+            self.state_out.update_with_copy(out);
             if state.errors.any() && !faulted {
                 faulted = true;
                 tracing::error!(
@@ -444,6 +578,9 @@ impl<'a> ArmProcess<'a> {
             health.ticks.fetch_add(1, Ordering::Relaxed);
 
             let due = self.jitter.pop_for_tick(tick);
+            if due.is_some() && state.mode != bilbo_arm::ArmMode::Error {
+                executed_generation = intake.generation;
+            }
             driver
                 .command(due.as_ref())
                 .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;

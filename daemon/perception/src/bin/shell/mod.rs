@@ -21,15 +21,28 @@ pub fn monotonic_ns() -> u64 {
 /// iceoryx2's own SIGTERM/SIGINT handling stays on: the loops poll `node.wait`, which returns
 /// an error once a termination signal arrived, and the process then shuts down in order.
 pub fn create_node(domain: Option<&str>) -> Result<Node<ipc::Service>, String> {
+    bilbo_process::access::before_node(domain).map_err(|e| e.to_string())?;
     let mut builder = NodeBuilder::new();
     let config;
     if let Some(prefix) = domain {
         config = domain_config(prefix).map_err(|e| e.to_string())?;
         builder = builder.config(&config);
     }
-    builder
+    let node = builder
         .create::<ipc::Service>()
-        .map_err(|e| format!("iceoryx2 node: {e:?}"))
+        .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
+    bilbo_process::access::after_node(domain).map_err(|e| e.to_string())?;
+    Ok(node)
+}
+
+/// Sleeps on the node for `cycle`; false once a termination signal (SIGTERM, SIGINT) arrived.
+/// A sleep cut short by any other signal — the process was stopped and continued (SIGSTOP,
+/// SIGCONT), a debugger — is not a reason to end: the loop goes on.
+pub fn keep_running(node: &Node<ipc::Service>, cycle: std::time::Duration) -> bool {
+    !matches!(
+        node.wait(cycle),
+        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest)
+    )
 }
 
 /// The heartbeat publisher of `process`.

@@ -1,0 +1,44 @@
+//! Why an experiment, or one of its episodes, could not run.
+
+use crate::offline_stack::FrameCounts;
+
+/// What went wrong.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum ExperimentError {
+    /// The simulated stack could not be set up (bag, frames, perception configuration).
+    #[error("set-up: {0}")]
+    Setup(String),
+    /// The episode logic refused its settings or the bag's distance range.
+    #[error("episode: {0}")]
+    Episode(String),
+    /// Perception never had the settled frames.
+    #[error(
+        "perception gave no settled metrics ({frames} frames) within {timeout_s} s of simulated \
+         time (frames accepted {}, rejected {}, not sent {})",
+        counts.accepted,
+        counts.rejected,
+        counts.not_sent
+    )]
+    NoSettledMetrics {
+        /// Frames asked for.
+        frames: u32,
+        /// The timeout (s).
+        timeout_s: f64,
+        /// The frames so far.
+        counts: FrameCounts,
+    },
+    /// The planner refused or failed a motion.
+    #[error("planner: {0}")]
+    Planner(String),
+    /// `--repeats` out of its domain.
+    #[error("repeats {0}: expected 1..={max}", max = crate::MAX_REPEATS)]
+    Repeats(u32),
+    /// Writing the results failed.
+    #[error("{path}: {reason}")]
+    Output {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+}
