@@ -240,13 +240,26 @@ impl Stack {
     /// instead of 50 ms, arm divergence 1000 samples instead of 20: each period one arm thread
     /// loses delays that arm by one sample; the bound logic is tested with a simulated clock in
     /// bilbo-control-core).
+    /// Episode recordings go to the scratch directory's `recordings/` (the embedded default,
+    /// `bilbo-recordings`, is relative to the working directory: the crate's source tree under
+    /// `cargo test`) unless `extra` sets `control.recording_dir` itself.
     pub fn spawn_control(&mut self, extra: &[&str]) -> usize {
+        let recordings = format!(
+            "control.recording_dir={}",
+            self.path("recordings").display()
+        );
         let mut args = vec![
             "--set",
             "control.max_arm_state_age_ms=1000",
             "--set",
             "control.max_index_divergence=1000",
         ];
+        if !extra
+            .iter()
+            .any(|a| a.starts_with("control.recording_dir="))
+        {
+            args.extend(["--set", recordings.as_str()]);
+        }
         args.extend_from_slice(extra);
         self.spawn("bilbo-control", &args)
     }
