@@ -38,8 +38,8 @@
 //! | `markers` | pub/sub | [`MarkerFrame`] | 12 320 | mocap → perception |
 //! | `events` | pub/sub | [`EpisodeEvent`] | 448 | control → bilboctl |
 //! | `heartbeat/<process>` | pub/sub | [`Heartbeat`] | 32 | each process → control |
-//! | `settled` | request-response | [`SettledRequest`] → [`SettledReply`] | 24 → 176 | control, bilboctl → perception |
-//! | `status` | blackboard | [`ControlStatus`] | 680 | control → bilboctl |
+//! | `settled` | request-response | [`SettledRequest`] → [`SettledReply`] | 24 → 168 | control, bilboctl → perception |
+//! | `status` | blackboard | [`ControlStatus`] | 696 | control → bilboctl |
 //!
 //! Per-tick data (setpoints, arm states) goes through blackboards because a blackboard update
 //! makes no heap allocation and no syscall, while every pub/sub loan allocates once in iceoryx2
