@@ -23,7 +23,9 @@
 //!   zero padding) and cross-field consistency, and names type, field, element and index in the
 //!   error. **Validate everything read from shared memory before using it.** Validation never
 //!   allocates (proved by `tests/no_alloc.rs`), so the 1 kHz loops can use it.
-//! - `Default` is a blank with `version` set, to fill in — not a valid message (its codes are 0).
+//! - `Default` is a blank to fill in, not a valid message: all zeros (so `version` is 0 too), except
+//!   [`MarkerFrame`] and [`BagMetricsMsg`], whose defaults carry [`WIRE_VERSION`] (and NaN
+//!   metrics: the empty snapshot).
 //!
 //! # The services (names in [`services`], QoS in [`qos`], opening in [`open`])
 //!

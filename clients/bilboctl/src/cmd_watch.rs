@@ -89,6 +89,7 @@ pub fn watch(
     let started = Instant::now();
     let mut last_bar = Instant::now();
     let mut bar_shown = false;
+    let mut invalid = 0u64;
     let tty = !json_out;
     loop {
         if stop.requested().is_some() {
@@ -105,14 +106,18 @@ pub fn watch(
             .map_err(|e| Failure::Unavailable(format!("events: {e:?}")))?
         {
             let e = *sample.payload();
-            if e.validate().is_err() {
-                continue;
-            }
-            sink(&e);
             if bar_shown {
                 eprint!("\r\x1b[2K");
                 bar_shown = false;
             }
+            // The events service is shared memory: a sample that does not validate is not
+            // shown as if it were the daemon's, but it is said, not silently dropped.
+            if let Err(why) = e.validate() {
+                invalid += 1;
+                eprintln!("bilboctl watch: skipped invalid event #{invalid}: {why}");
+                continue;
+            }
+            sink(&e);
             if json_out {
                 println!("{}", event_json(&e));
             } else {
