@@ -17,7 +17,9 @@ use bilbo_control_core::{ArmStreamer, Clock, LoopStats, Mode, Schedule, Wake, wa
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
 
-use crate::handoff::{ArmShared, Commanded, PlanBuffer, RtCommand, RtEvent, Shared, TickRecord};
+use crate::handoff::{
+    ArmShared, Commanded, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared, TickRecord,
+};
 
 /// Where setpoints go (the arm's setpoint blackboard).
 pub trait SetpointSink {
@@ -163,6 +165,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                     mine.plan_id.store(plan_id, Ordering::Relaxed);
                     // The new plan's progress, not the last plan's index until its first sample.
                     mine.sample.store(0, Ordering::Relaxed);
+                    mine.progress
+                        .store(PlanProgress::new(plan_id, 0).word(), Ordering::Relaxed);
                     mine.samples.store(
                         self.plan.as_ref().map_or(0, |p| p.as_slice().len()) as u64,
                         Ordering::Relaxed,
@@ -226,6 +230,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             written = Some(self.emit(&sp, on_plan, out.index, t_ns));
             if on_plan {
                 mine.sample.store(out.index as u64, Ordering::Relaxed);
+                let progress = PlanProgress::new(self.plan_id, out.index as u64);
+                mine.progress.store(progress.word(), Ordering::Relaxed);
             }
         }
         if out.prevented.is_some() {
@@ -254,6 +260,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         if !matches!(out.mode, Mode::Streaming { .. }) && self.plan_id != 0 {
             self.plan_id = 0;
             mine.plan_id.store(0, Ordering::Relaxed);
+            mine.progress
+                .store(PlanProgress::NONE.word(), Ordering::Relaxed);
         }
         mine.mode
             .store(loop_mode(out.mode).code(), Ordering::Relaxed);

@@ -38,7 +38,7 @@ use iceoryx2::prelude::ipc;
 mod episode_run;
 
 use crate::arm_thread::{self, ArmThreadConfig};
-use crate::handoff::{Commanded, PlanBuffer, RtCommand, RtEvent, Shared};
+use crate::handoff::{ArmShared, Commanded, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared};
 use crate::wire;
 
 /// The supervisor's cycle.
@@ -891,8 +891,9 @@ impl Daemon {
         let beat = |p: ProcessKind| Freshness {
             last_seen_ns: self.peers.last(p).map(|b| b.received_ns.min(now)),
         };
-        let both_streaming = a.iter().all(|x| x.mode() == LoopMode::Streaming)
-            && a[0].plan_id.load(Ordering::Relaxed) == a[1].plan_id.load(Ordering::Relaxed);
+        // One load per arm: plan and sample from the same moment of that arm's thread.
+        let progress = |x: &ArmShared| PlanProgress::from_word(x.progress.load(Ordering::Relaxed));
+        let both_streaming = a.iter().all(|x| x.mode() == LoopMode::Streaming);
         SupervisorInputs {
             now_ns: now,
             arm_state: [
@@ -906,12 +907,11 @@ impl Daemon {
             planner: beat(ProcessKind::Planner),
             perception: beat(ProcessKind::Perception),
             signal,
-            plan_indices: both_streaming.then(|| {
-                [
-                    a[0].sample.load(Ordering::Relaxed),
-                    a[1].sample.load(Ordering::Relaxed),
-                ]
-            }),
+            plan_indices: if both_streaming {
+                PlanProgress::in_step_pair(progress(&a[0]), progress(&a[1]))
+            } else {
+                None
+            },
         }
     }
 

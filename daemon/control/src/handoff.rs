@@ -188,6 +188,10 @@ pub struct ArmShared {
     pub plan_id: AtomicU64,
     /// Index of the last emitted plan sample.
     pub sample: AtomicU64,
+    /// The plan and its sample in one word ([`PlanProgress`]), for the supervisor's
+    /// arms-in-step check: read as two atomics, a plan id and a sample index can belong to two
+    /// different plans when the thread is preempted between its two stores at a plan's start.
+    pub progress: AtomicU64,
     /// The last plan streamed to its end (0: none).
     pub finished_plan_id: AtomicU64,
     /// Samples of the plan.
@@ -231,6 +235,7 @@ impl ArmShared {
             mode: AtomicU8::new(LoopMode::Starting.code()),
             plan_id: AtomicU64::new(0),
             sample: AtomicU64::new(0),
+            progress: AtomicU64::new(PlanProgress::NONE.word()),
             finished_plan_id: AtomicU64::new(0),
             samples: AtomicU64::new(0),
             commanded: CommandedCell::default(),
@@ -270,4 +275,97 @@ pub struct Shared {
     pub exit: AtomicBool,
     /// Left, right.
     pub arms: [ArmShared; 2],
+}
+
+/// Which plan an arm thread streams and the index of its last emitted sample, packed into one
+/// `u64` so the supervisor reads both in one load: the low 32 bits of the plan id (both arms get
+/// the same id for a bimanual plan, and ids of plans in flight never differ by 2^32) and the
+/// sample index (a plan has at most [`bilbo_shm_types::trajectory::MAX_TRAJECTORY_SAMPLES`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanProgress {
+    /// Low 32 bits of the plan id; 0: no plan.
+    pub plan: u32,
+    /// Index of the last emitted sample of that plan.
+    pub sample: u32,
+}
+
+impl PlanProgress {
+    /// Not streaming a plan.
+    pub const NONE: PlanProgress = PlanProgress { plan: 0, sample: 0 };
+
+    /// `sample` of plan `plan_id` (the id's low 32 bits; a nonzero id whose low bits are 0 is
+    /// kept distinct from "no plan").
+    pub fn new(plan_id: u64, sample: u64) -> PlanProgress {
+        let plan = match plan_id {
+            0 => 0,
+            id => (id as u32).max(1),
+        };
+        PlanProgress {
+            plan,
+            sample: u32::try_from(sample).unwrap_or(u32::MAX),
+        }
+    }
+
+    /// The packed word.
+    pub fn word(self) -> u64 {
+        (u64::from(self.plan) << 32) | u64::from(self.sample)
+    }
+
+    /// The inverse of [`PlanProgress::word`].
+    pub fn from_word(word: u64) -> PlanProgress {
+        PlanProgress {
+            plan: (word >> 32) as u32,
+            sample: word as u32,
+        }
+    }
+
+    /// Both arms' sample indices when both stream the same plan (the only time they can be
+    /// compared), else `None`.
+    pub fn in_step_pair(left: PlanProgress, right: PlanProgress) -> Option<[u64; 2]> {
+        (left.plan != 0 && left.plan == right.plan)
+            .then_some([u64::from(left.sample), u64::from(right.sample)])
+    }
+}
+
+#[cfg(test)]
+mod plan_progress_tests {
+    use super::PlanProgress;
+
+    #[test]
+    fn a_word_holds_the_plan_and_the_sample() {
+        let p = PlanProgress::new(42, 16_414);
+        assert_eq!(PlanProgress::from_word(p.word()), p);
+        assert_eq!(p.plan, 42);
+        assert_eq!(p.sample, 16_414);
+        assert_eq!(
+            PlanProgress::from_word(PlanProgress::NONE.word()),
+            PlanProgress::NONE
+        );
+    }
+
+    #[test]
+    fn only_the_same_plan_is_compared() {
+        let left = PlanProgress::new(7, 16_414);
+        // The other arm already on the next plan: not a divergence of one plan.
+        assert_eq!(
+            PlanProgress::in_step_pair(left, PlanProgress::new(8, 30)),
+            None
+        );
+        assert_eq!(
+            PlanProgress::in_step_pair(left, PlanProgress::new(7, 16_400)),
+            Some([16_414, 16_400])
+        );
+        // No plan on either side is never "in step".
+        assert_eq!(
+            PlanProgress::in_step_pair(PlanProgress::NONE, PlanProgress::NONE),
+            None
+        );
+    }
+
+    #[test]
+    fn a_plan_id_with_zero_low_bits_is_still_a_plan() {
+        let p = PlanProgress::new(1 << 32, 3);
+        assert_ne!(p.plan, 0);
+        assert_eq!(PlanProgress::new(0, 0), PlanProgress::NONE);
+    }
 }
