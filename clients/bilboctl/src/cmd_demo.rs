@@ -122,6 +122,8 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         a.bag,
         out.display()
     );
+    // Other tools join the demo's private domain by name (`bilboctl watch`, `bilbo-live`).
+    println!("bilbo demo: iceoryx2 domain {domain} (join it with `--domain {domain}`)");
     let spec = StackSpec {
         domain: Some(domain.clone()),
         prefix: "bilbo".into(),
