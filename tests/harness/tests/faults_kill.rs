@@ -300,10 +300,6 @@ fn kill_9_of_one_arm_at_each_point_of_an_episode() {
 /// restarted daemon comes up on the same domain, the arms accept it, and it runs the next
 /// episode. No recording is lost (a restarted daemon numbers its episodes from 1 again).
 #[test]
-#[ignore = "flaky under load: in a CI check on this 2-core VM (load ~10) both arms ended in \
-            joint_motion_generator_velocity_limits_violation after the daemon was killed \
-            mid-motion (the harness's 500-packet lost limit lets them extrapolate), and the \
-            restarted daemon never saw them holding within 60 s; run with --ignored"]
 fn kill_9_of_the_control_daemon_at_each_point_of_an_episode() {
     let t0 = Instant::now();
     let mut f = FullStack::start(&[]);
@@ -406,9 +402,10 @@ fn kill_a_watcher(f: &mut FullStack, base: usize, label: &str) {
 /// rest — and its dead ports are reclaimed, so more CLIs than the services have slots for can
 /// come and go (events: 4 subscribers; episode: 4 clients).
 #[test]
-#[ignore = "flaky under load: in a CI check on this 2-core VM (load ~10), with the other kill \
-            cases' stacks running beside it, a bilboctl watch or start did not reach its \
-            expected state within the step deadline; run with --ignored"]
+#[ignore = "flaky under load: with the other kill cases' five stacks running beside it on this \
+            2-core VM, a bilboctl watch did not subscribe, or a killed start did not end, within \
+            the step deadline (3 of 3 runs on 2026-12-22; alone it passed 4 of 4); run with \
+            --ignored"]
 fn kill_9_of_bilboctl_during_episode_start_and_watch_at_each_point() {
     let t0 = Instant::now();
     let mut f = FullStack::start(&[]);
