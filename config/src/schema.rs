@@ -89,6 +89,15 @@ pub struct IkConfig {
     pub seed_right: [f64; 7],
     /// Weight of the singularity-distance term of the path IK (0 turns it off, ~5x faster).
     pub singularity_weight: f64,
+    /// q7 values per knot over which the path IK chooses the arm configuration for the whole
+    /// path.
+    pub q7_grid: usize,
+    /// Highest rate (Hz) of the knots of that global choice (the dense pass runs at the
+    /// demonstration's own rate).
+    pub knot_rate_hz: f64,
+    /// Fit a take that leaves either arm's workspace into it (translate, turn about the
+    /// vertical, scale), reported in `plan.json` as `demonstration.fit`.
+    pub workspace_fit: bool,
 }
 
 /// Perception settings.

@@ -136,6 +136,12 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "ik.singularity_weight",
         "a finite number >= 0",
     )?;
+    check(
+        (8..=2000).contains(&c.ik.q7_grid),
+        "ik.q7_grid",
+        "a whole number from 8 to 2000",
+    )?;
+    positive(c.ik.knot_rate_hz, "ik.knot_rate_hz")?;
     for (key, seed) in [
         ("ik.seed_left", &c.ik.seed_left),
         ("ik.seed_right", &c.ik.seed_right),

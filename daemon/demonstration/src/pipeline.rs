@@ -2,7 +2,8 @@
 //!
 //! 1. [`to_world`]: mocap → world, placement, rotations since the start (always).
 //! 2. Rotation filter ([`main_rotation_axis`], [`keep_rotation_about_axis`]), per hand.
-//! 3. Gaussian smoothing ([`gaussian_smooth`], the authors' 35-sample window).
+//! 3. Gaussian smoothing ([`gaussian_smooth`], the authors' 35-sample window at 120 Hz; the same
+//!    duration at other rates).
 //! 4. Resampling to the controller's rate ([`resample`], 1 kHz).
 //! 5. Hand distance fraction ([`hand_distance_fraction`]) from the resampled world positions:
 //!    the human's hand distance, before any robot-specific scaling.
@@ -40,8 +41,21 @@ impl Default for RotationFilterConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct SmoothingConfig {
     pub enabled: bool,
-    /// MATLAB `smoothdata` Gaussian window (odd), in input samples.
+    /// MATLAB `smoothdata` Gaussian window (odd), in samples at `reference_rate_hz`.
     pub window_samples: usize,
+    /// The rate the window is given at. A recording at another rate gets the window of the
+    /// same duration (rounded to the nearest odd sample count), so that the same motion
+    /// exported at 240 Hz is smoothed like the 120 Hz export, not half as much.
+    pub reference_rate_hz: f64,
+}
+
+impl SmoothingConfig {
+    /// The window (odd, in samples) for a recording at `rate_hz`.
+    pub fn window_at(&self, rate_hz: f64) -> usize {
+        let scaled = (self.window_samples as f64 * rate_hz / self.reference_rate_hz).round();
+        let w = (scaled as usize).max(1);
+        if w.is_multiple_of(2) { w + 1 } else { w }
+    }
 }
 
 impl Default for SmoothingConfig {
@@ -49,6 +63,7 @@ impl Default for SmoothingConfig {
         SmoothingConfig {
             enabled: true,
             window_samples: AUTHORS_WINDOW_SAMPLES,
+            reference_rate_hz: 120.0,
         }
     }
 }
@@ -179,6 +194,18 @@ impl Pipeline {
                 ),
             );
         }
+        if config.smoothing.enabled
+            && !(config.smoothing.reference_rate_hz.is_finite()
+                && config.smoothing.reference_rate_hz > 0.0)
+        {
+            return bad(
+                "smoothing.reference_rate_hz",
+                format!(
+                    "{} is not a positive rate",
+                    config.smoothing.reference_rate_hz
+                ),
+            );
+        }
         if config.resampling.enabled
             && !(config.resampling.rate_hz.is_finite() && config.resampling.rate_hz > 0.0)
         {
@@ -276,8 +303,9 @@ impl Pipeline {
 
         // 3. Smoothing.
         if cfg.smoothing.enabled {
-            left = gaussian_smooth(&left, cfg.smoothing.window_samples)?;
-            right = gaussian_smooth(&right, cfg.smoothing.window_samples)?;
+            let window = cfg.smoothing.window_at(rate_in);
+            left = gaussian_smooth(&left, window)?;
+            right = gaussian_smooth(&right, window)?;
         }
 
         // 4. Resampling.

@@ -188,7 +188,7 @@ fn every_step_can_be_switched_off_from_the_config_file() {
         right_body = "right_hand"
         hand_distance = { measure = "along_world_axis", axis = [1.0, 0.0, 0.0] }
         rotation_filter = { enabled = false }
-        smoothing = { enabled = false, window_samples = 35 }
+        smoothing = { enabled = false, window_samples = 35, reference_rate_hz = 120.0 }
         resampling = { enabled = false, rate_hz = 1000.0 }
         reach = { enabled = false, shoulder_height_m = 0.333, max_reach_m = 0.855 }
         [frames]
@@ -238,6 +238,7 @@ fn bad_configurations_and_recordings_are_clear_errors() {
         smoothing: bilbo_demonstration::SmoothingConfig {
             enabled: true,
             window_samples: 34,
+            reference_rate_hz: 120.0,
         },
         ..PipelineConfig::default()
     };
@@ -299,4 +300,16 @@ fn bag_widths_set_the_gripper_distance() {
     let d = path.gripper_distance_for_bag(0.53, 0.02).unwrap();
     assert!((d.iter().copied().fold(0.0, f64::max) - 0.51).abs() < 1e-12);
     assert!((d.iter().copied().fold(1.0, f64::min) - 0.66 * 0.51).abs() < 0.02);
+}
+
+#[test]
+fn the_smoothing_window_keeps_its_duration_at_other_rates() {
+    let s = bilbo_demonstration::SmoothingConfig::default();
+    assert_eq!(s.window_at(120.0), 35);
+    assert_eq!(s.window_at(240.0), 71);
+    assert_eq!(s.window_at(100.0), 29);
+    assert_eq!(s.window_at(360.0), 105);
+    for rate in [60.0, 90.0, 100.0, 144.0, 250.0, 1000.0] {
+        assert_eq!(s.window_at(rate) % 2, 1, "{rate}");
+    }
 }

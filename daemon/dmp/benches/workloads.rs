@@ -86,14 +86,30 @@ pub fn opt_points400(i: &Inputs, strategy: ConstraintStrategy) -> OptConfig {
 /// Fit + solve for one arm.
 pub fn opt_one_arm(i: &Inputs, cfg: &OptConfig) -> JointTrajectory {
     let dmp = OptDmp::fit(&i.left, cfg).unwrap();
-    dmp.plan(&i.envelope, cfg, None, None).unwrap().trajectory
+    dmp.plan(
+        &i.envelope,
+        bilbo_trajectory::RestTolerance::default(),
+        cfg,
+        None,
+        None,
+    )
+    .unwrap()
+    .trajectory
 }
 
 /// Fit + solve for both arms (the arms in parallel, and each arm's joints in parallel).
 pub fn opt_both_arms(i: &Inputs, cfg: &OptConfig) -> (JointTrajectory, JointTrajectory) {
     let solve = |d: &JointDemo| {
         let dmp = OptDmp::fit(d, cfg).unwrap();
-        dmp.plan(&i.envelope, cfg, None, None).unwrap().trajectory
+        dmp.plan(
+            &i.envelope,
+            bilbo_trajectory::RestTolerance::default(),
+            cfg,
+            None,
+            None,
+        )
+        .unwrap()
+        .trajectory
     };
     rayon::join(|| solve(&i.left), || solve(&i.right))
 }

@@ -20,4 +20,6 @@ pub use error::DmpError;
 pub use gmp::GmpBasis;
 pub use opt_dmp::{JointSolve, OptDmp, OptPlan};
 pub use tau_dmp::{TauPlanArms, plan_tau_arms};
-pub use tc_dmp::{TcLimits, TcParams, TcPlanArms, plan_tc_arms, rollout_tc};
+pub use tc_dmp::{
+    TcLimits, TcParams, TcPlanArms, jerk_bounded_start, plan_tc_arms, rollout_tc, rollout_tc_from,
+};

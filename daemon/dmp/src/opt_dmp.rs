@@ -14,6 +14,17 @@
 //!   sample, including the step in from rest and the stop — plus the FR3's position-dependent
 //!   velocity curve, linearised at each violation (it bounds a convex set, so the cuts converge).
 //!   The paper's formulation (analytic derivatives at M_c points) is available for comparison.
+//! - **The end at rest.** The controller wants the motion to end at rest; on the 1 kHz grid the
+//!   last sample's backward-difference velocity and acceleration are bounded by the verifier's
+//!   rest band. Those two rows are part of the problem (added like any other violated row), so
+//!   a plan ends inside the band by construction rather than by luck.
+//!
+//! **Recovery.** An interior-point solve can stop without an answer (MaxIterations, a numerical
+//! failure, too little progress) on a problem that has one. Such a joint is solved again with
+//! four times the iterations and iterative refinement on; if that fails too, or the problem is
+//! infeasible, or constraint generation does not converge, τ is lengthened (a slower motion is
+//! always easier) and all joints are solved again, up to `max_tau_factor`. Every recovery is a
+//! warning in the plan, so `plan.json` says what it took.
 
 use std::collections::HashSet;
 use std::time::Instant;
@@ -21,7 +32,7 @@ use std::time::Instant;
 use bilbo_config::{
     ConstraintGrid, ConstraintStrategy, JOINTS, JointLimits, OptConfig, OptObjective,
 };
-use bilbo_trajectory::{DT, JointDemo, JointTrajectory, Joints};
+use bilbo_trajectory::{DT, JointDemo, JointTrajectory, Joints, RestTolerance};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
@@ -151,10 +162,16 @@ impl OptDmp {
     }
 
     /// Solves the constrained problem against `limits` (the planner envelope) for duration
-    /// `tau` (default: the demonstration's), lengthening τ when the QP is infeasible.
+    /// `tau` (default: the demonstration's), ending inside `rest`, recovering from solver
+    /// failures and lengthening τ when the QP is infeasible (see the module docs).
+    ///
+    /// # Errors
+    /// [`DmpError::Infeasible`] when no τ up to `max_tau_factor` times the nominal one gives a
+    /// solution, naming the joint and the last failure.
     pub fn plan(
         &self,
         limits: &JointLimits,
+        rest: RestTolerance,
         cfg: &OptConfig,
         tau: Option<f64>,
         start: Option<&Joints>,
@@ -165,29 +182,39 @@ impl OptDmp {
         let mut tau = nominal;
         let mut warnings = Vec::new();
         loop {
-            let problem = Problem::new(&self.basis, tau, cfg);
-            let results: Vec<Result<(DVector<f64>, JointSolve), DmpError>> = (0..JOINTS)
+            let problem = Problem::new(&self.basis, tau, cfg, rest);
+            let results: Vec<Result<Solved, DmpError>> = (0..JOINTS)
                 .into_par_iter()
-                .map(|j| problem.solve_joint(j, &self.weights[j], offset[j], limits, cfg))
+                .map(|j| {
+                    problem.solve_joint_recovering(j, &self.weights[j], offset[j], limits, cfg)
+                })
                 .collect();
-            let infeasible = results.iter().find_map(|r| match r {
-                Err(DmpError::Infeasible { joint, reason, .. }) => Some((*joint, reason.clone())),
+            let failed = results.iter().find_map(|r| match r {
+                Err(
+                    e @ (DmpError::Infeasible { joint, .. }
+                    | DmpError::Solver { joint, .. }
+                    | DmpError::NoConvergence { joint, .. }),
+                ) => Some((*joint, e.to_string())),
                 _ => None,
             });
-            if let Some((joint, reason)) = infeasible {
+            if let Some((joint, reason)) = failed {
                 let next = tau * cfg.tau_growth;
                 if next > max_tau + 1e-9 {
                     return Err(DmpError::Infeasible { joint, tau, reason });
                 }
                 warnings.push(format!(
-                    "joint {joint} infeasible at tau = {tau:.3} s ({reason}); lengthened to {next:.3} s"
+                    "recovered: {reason} at tau = {tau:.3} s; lengthened tau to {next:.3} s"
                 ));
                 tau = next;
                 continue;
             }
             let mut solved = Vec::with_capacity(JOINTS);
             for r in results {
-                solved.push(r?);
+                let r = r?;
+                if let Some(note) = r.recovery {
+                    warnings.push(note);
+                }
+                solved.push((r.weights, r.report));
             }
             return Ok(problem.assemble(solved, &self.weights, offset, start, warnings));
         }
@@ -234,6 +261,24 @@ struct Problem {
     exec_phi: DMatrix<f64>,
     exec_d1: DMatrix<f64>,
     exec_d2: DMatrix<f64>,
+    /// The last sample's backward-difference velocity and acceleration rows in z, and the
+    /// rest band they must stay in.
+    rest_rows: [Vec<f64>; 2],
+    rest: RestTolerance,
+}
+
+/// One joint's solution, with the note of a recovery it took.
+struct Solved {
+    weights: DVector<f64>,
+    report: JointSolve,
+    recovery: Option<String>,
+}
+
+/// How hard a QP is tried.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Effort {
+    max_iter: u32,
+    refinement: bool,
 }
 
 enum Grid {
@@ -244,7 +289,7 @@ enum Grid {
 }
 
 impl Problem {
-    fn new(basis: &GmpBasis, tau: f64, cfg: &OptConfig) -> Self {
+    fn new(basis: &GmpBasis, tau: f64, cfg: &OptConfig, rest: RestTolerance) -> Self {
         let n = basis.len();
         let xo = linspace(cfg.objective_points);
         let (wp, wv) = match cfg.objective {
@@ -308,6 +353,11 @@ impl Problem {
                 exec_d2[(k, i)] = r.d2[i];
             }
         }
+        let rest_rows = {
+            let tail = exec_phi.rows(ns.saturating_sub(3), ns.min(3)).into_owned() * &whiten;
+            [Kind::Velocity, Kind::Acceleration]
+                .map(|kind| difference_row(&tail, kind, tail.nrows() - 1))
+        };
         let grid = match cfg.constraint_grid {
             ConstraintGrid::Execution => Grid::Execution {
                 positions: &exec_phi * &whiten,
@@ -340,6 +390,45 @@ impl Problem {
             exec_phi,
             exec_d1,
             exec_d2,
+            rest_rows,
+            rest,
+        }
+    }
+
+    /// [`Self::solve_joint`], and on a solver failure once more with more effort.
+    fn solve_joint_recovering(
+        &self,
+        j: usize,
+        w0: &DVector<f64>,
+        offset: f64,
+        limits: &JointLimits,
+        cfg: &OptConfig,
+    ) -> Result<Solved, DmpError> {
+        let normal = Effort {
+            max_iter: cfg.max_iter,
+            refinement: false,
+        };
+        match self.solve_joint(j, w0, offset, limits, cfg, normal) {
+            Err(first @ DmpError::Solver { .. }) => {
+                let careful = Effort {
+                    max_iter: cfg.max_iter.saturating_mul(4),
+                    refinement: true,
+                };
+                let (weights, report) = self.solve_joint(j, w0, offset, limits, cfg, careful)?;
+                Ok(Solved {
+                    weights,
+                    report,
+                    recovery: Some(format!(
+                        "recovered: {first} at tau = {:.3} s; solved again with {} iterations and iterative refinement",
+                        self.tau, careful.max_iter
+                    )),
+                })
+            }
+            other => other.map(|(weights, report)| Solved {
+                weights,
+                report,
+                recovery: None,
+            }),
         }
     }
 
@@ -351,6 +440,7 @@ impl Problem {
         offset: f64,
         limits: &JointLimits,
         cfg: &OptConfig,
+        effort: Effort,
     ) -> Result<(DVector<f64>, JointSolve), DmpError> {
         let targets = &self.objective * w0;
         let q: Vec<f64> = (-(&self.objective_t * targets)).iter().copied().collect();
@@ -375,7 +465,7 @@ impl Problem {
         };
         loop {
             report.rounds += 1;
-            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, cfg)?;
+            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, effort)?;
             report.iterations += iterations;
             report.solver_time += time;
             match status {
@@ -397,7 +487,8 @@ impl Problem {
             }
             report.status = format!("{status:?}");
             let before = rows.len();
-            let violated = self.add_violations(j, &z, offset, limits, cfg, &mut rows, &mut seen);
+            let violated = self.add_violations(j, &z, offset, limits, cfg, &mut rows, &mut seen)
+                | self.add_rest_violations(&z, &mut rows, &mut seen);
             report.rows = rows.len();
             if !violated {
                 return Ok((&self.whiten * z, report));
@@ -417,7 +508,7 @@ impl Problem {
         q: &[f64],
         eq_b: &[f64; 6],
         rows: &[(Vec<f64>, f64)],
-        cfg: &OptConfig,
+        effort: Effort,
     ) -> Result<(DVector<f64>, SolverStatus, u32, f64), DmpError> {
         let n = q.len();
         let m = 6 + rows.len();
@@ -446,14 +537,14 @@ impl Problem {
         if !rows.is_empty() {
             cones.push(NonnegativeConeT(rows.len()));
         }
-        // Iterative refinement off: with P = I and rows scaled to O(1) it changed no solution
-        // beyond 1e-10 (golden test) and cost ~40 % of the solve time.
+        // Iterative refinement off by default: with P = I and rows scaled to O(1) it changes no
+        // solution beyond 1e-10 and costs ~40 % of the solve time; the recovery turns it on.
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
-            .max_iter(cfg.max_iter)
+            .max_iter(effort.max_iter)
             .direct_solve_method("qdldl".to_string())
             .equilibrate_enable(true)
-            .iterative_refinement_enable(false)
+            .iterative_refinement_enable(effort.refinement)
             .build()
             .map_err(|e| DmpError::Solver {
                 joint: 0,
@@ -613,6 +704,36 @@ impl Problem {
                             }
                         }
                     }
+                }
+            }
+        }
+        violated
+    }
+
+    /// Adds the rest-band rows of the last sample where `z` leaves the band; returns whether
+    /// it did.
+    fn add_rest_violations(
+        &self,
+        z: &DVector<f64>,
+        rows: &mut Vec<(Vec<f64>, f64)>,
+        seen: &mut HashSet<(Kind, usize, bool)>,
+    ) -> bool {
+        let mut violated = false;
+        let bands = [self.rest.velocity, self.rest.acceleration];
+        for (k, (row, band)) in self.rest_rows.iter().zip(bands).enumerate() {
+            let value: f64 = row.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+            for upper in [true, false] {
+                let excess = if upper { value - band } else { -band - value };
+                if excess <= 0.0 {
+                    continue;
+                }
+                violated = true;
+                // Rest rows are keyed past the end of the grid so they never clash with the
+                // limit rows of the same sample.
+                if seen.insert((Kind::Position, usize::MAX - k, upper)) {
+                    let sign = if upper { 1.0 } else { -1.0 };
+                    let scale = 1.0 / band;
+                    rows.push((row.iter().map(|v| sign * v * scale).collect(), 1.0 - INNER));
                 }
             }
         }
@@ -876,5 +997,68 @@ impl Bounds {
             let bound = -limit - slope * (offset - value_at) - tighten;
             (row, bound * scale)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bilbo_config::RobotModel;
+
+    #[test]
+    fn a_value_equal_to_its_limit_is_not_a_violation() {
+        let fer = RobotModel::Fer.limits();
+        let b = Bounds::of(0, &fer);
+        assert_eq!(b.excess(Kind::Position, fer.q_max[0], true), 0.0);
+        assert_eq!(b.excess(Kind::Position, fer.q_min[0], false), 0.0);
+        for kind in [Kind::Velocity, Kind::Acceleration, Kind::Jerk] {
+            let m = b.magnitude(kind);
+            assert_eq!(b.excess(kind, m, true), 0.0, "{kind:?}");
+            assert_eq!(b.excess(kind, -m, false), 0.0, "{kind:?}");
+            assert!(b.excess(kind, m * (1.0 + 1e-12), true) > 0.0, "{kind:?}");
+        }
+        // worst_of_runs only reports positive excess.
+        assert!(worst_of_runs(5, |_| 0.0).is_empty());
+        assert_eq!(
+            worst_of_runs(5, |k| if k == 3 { 1e-15 } else { 0.0 }),
+            vec![3]
+        );
+        let fr3 = RobotModel::Fr3.limits();
+        let q = 0.3;
+        let v = fr3.velocity_upper(1, q);
+        let b = Bounds::of(1, &fr3);
+        assert_eq!(b.velocity_excess(&fr3, 1, v, q, q, true), 0.0);
+    }
+
+    /// A demonstration whose unconstrained reproduction ends with a backward-difference
+    /// acceleration beyond the rest band: the rest rows must bring it inside.
+    #[test]
+    fn the_plan_ends_inside_the_rest_band_by_construction() {
+        let rate = 120.0;
+        let n = 150;
+        let rows: Vec<Joints> = (0..=n)
+            .map(|k| {
+                let u = k as f64 / n as f64;
+                // Ends with a steep approach (large end jerk in the fitted basis).
+                let s = 1.0 - (1.0 - u).powi(3);
+                std::array::from_fn(|j| 0.1 * j as f64 - 0.5 + 0.8 * s)
+            })
+            .map(|mut q: Joints| {
+                q[3] = q[3].min(-0.2) - 1.5;
+                q[5] += 1.5;
+                q
+            })
+            .collect();
+        let demo = JointDemo::new(rate, rows).unwrap();
+        let cfg = bilbo_config::defaults().unwrap().planner.opt;
+        let env = RobotModel::Fer.limits();
+        let dmp = OptDmp::fit(&demo, &cfg).unwrap();
+        let rest = RestTolerance {
+            velocity: 5e-3,
+            acceleration: 0.05,
+        };
+        let plan = dmp.plan(&env, rest, &cfg, None, None).unwrap();
+        let v = bilbo_trajectory::verify(&plan.trajectory.positions, &env, rest, None);
+        assert!(v.passed(), "{:?}", v.first_violation);
     }
 }

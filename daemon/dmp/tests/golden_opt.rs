@@ -72,7 +72,9 @@ fn opt_dmp_reproduces_the_authors_and_passes_where_theirs_fails() {
     eprintln!("GMP least-squares fit of the UC file: max error {fit_err:.2e} rad");
     assert!(fit_err < 5e-5, "fit error {fit_err}");
 
-    let plan = dmp.plan(&envelope, &paper, None, None).unwrap();
+    let plan = dmp
+        .plan(&envelope, RestTolerance::default(), &paper, None, None)
+        .unwrap();
     assert_eq!(plan.tau, 5.0);
     assert_eq!(plan.trajectory.len(), theirs.len());
     for j in 0..JOINTS {
@@ -137,7 +139,9 @@ fn opt_dmp_reproduces_the_authors_and_passes_where_theirs_fails() {
 
     // Our default: constraints on the execution grid (what FCI checks), with jerk.
     let exact = defaults.planner.opt.clone();
-    let plan = dmp.plan(&envelope, &exact, None, None).unwrap();
+    let plan = dmp
+        .plan(&envelope, RestTolerance::default(), &exact, None, None)
+        .unwrap();
     let v = verify(&plan.trajectory.positions, &envelope, rest, None);
     eprintln!(
         "execution-grid output vs 98% envelope: passed {}, peaks v {:.6} a {:.6} jerk {:.6}; \

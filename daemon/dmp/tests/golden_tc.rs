@@ -110,6 +110,7 @@ fn run_case<const N: usize>(
     let limits = TcLimits {
         velocity: &velocity,
         acceleration: a_max,
+        jerk: None,
     };
     for g in gammas {
         let params = TcParams {

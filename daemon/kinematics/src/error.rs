@@ -114,6 +114,26 @@ pub enum KinematicsError {
         /// The configured threshold (rad).
         max_step: f64,
     },
+
+    /// Every way along the path needs a joint faster than the bound at this sample: a jump
+    /// between IK branches or through a singularity (the bound is in rad/s of demonstration
+    /// time, so the same motion exported at another rate gives the same verdict).
+    #[error(
+        "path sample {index} (t = {time_s:.3} s): following the hand needs joint {} at {velocity:.2} rad/s, more than the {max_velocity:.2} rad/s a continuous arm motion may take (a jump between IK branches or through a singularity)",
+        joint + 1
+    )]
+    TooFast {
+        /// The path sample.
+        index: usize,
+        /// Its time from the path's start (s).
+        time_s: f64,
+        /// Zero-based joint with the largest speed.
+        joint: usize,
+        /// The speed the best candidate needs (rad/s).
+        velocity: f64,
+        /// The bound (rad/s).
+        max_velocity: f64,
+    },
 }
 
 fn index_suffix(index: Option<usize>) -> String {

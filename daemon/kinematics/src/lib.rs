@@ -7,7 +7,9 @@
 //! - [`dls_ik`]: damped-least-squares IK with a null-space pull, the fallback where the closed
 //!   form has no valid solution.
 //! - [`path_ik`]: IK of a whole TCP path: q7 chosen along the path for continuity and limit
-//!   margin, branch jumps detected and rejected.
+//!   margin, branch jumps detected and rejected (sample by sample, for short moves).
+//! - [`global_path_ik`]: IK of a whole demonstration with the redundancy and branch chosen for
+//!   the whole path by dynamic programming.
 //!
 //! The two arms share one kinematic chain ([`dh`]); they differ in their [`JointLimits`], which
 //! every IK function takes as a parameter. Poses are [`nalgebra::Isometry3`] in the arm's base
@@ -20,6 +22,7 @@ pub mod dls_ik;
 
 pub mod error;
 pub mod forward;
+pub mod global_path_ik;
 pub mod jacobian;
 pub mod limits;
 pub mod path_ik;

@@ -20,6 +20,9 @@ pub enum PlanError {
         /// What failed, with the sample index and pose where it applies.
         source: bilbo_kinematics::KinematicsError,
     },
+    /// The take leaves the arms' workspace and no fit brings it back.
+    #[error(transparent)]
+    NoFit(#[from] crate::workspace_fit::NoFit),
     /// The trajectory generator failed.
     #[error(transparent)]
     Dmp(#[from] DmpError),

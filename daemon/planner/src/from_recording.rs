@@ -8,13 +8,14 @@ use std::time::Instant;
 
 use bilbo_config::BilboConfig;
 use bilbo_demonstration::{BimanualHandPath, Pipeline};
-use bilbo_kinematics::path_ik::{PathIkConfig, best_solution, solve_path};
-use bilbo_kinematics::{JointLimits as IkLimits, Tool};
+use bilbo_kinematics::global_path_ik::{GlobalPathIkConfig, solve_path_global};
+use bilbo_kinematics::{JointLimits as IkLimits, KinematicsError, Tool};
 use bilbo_mocap::{RigidBodyOptions, RigidBodyRecording, read_motive_csv};
 use bilbo_trajectory::{JointDemo, Joints};
 use serde::Serialize;
 
 use crate::error::PlanError;
+use crate::workspace_fit::{Fit, FitProblem};
 
 /// Both arms' joint-space demonstrations and what it took to get them.
 #[derive(Debug, Clone)]
@@ -44,8 +45,12 @@ pub struct DemonstrationSummary {
     pub max_hand_distance_m: f64,
     /// Largest per-sample joint step of the IK path, per arm (rad).
     pub ik_largest_step_rad: [f64; 2],
+    /// The fastest joint motion of the IK path, per arm (rad/s of demonstration time).
+    pub ik_largest_velocity_rad_s: [f64; 2],
     /// Samples solved by the damped-least-squares fallback, per arm.
     pub ik_dls_samples: [usize; 2],
+    /// The transform that fitted the take into the arms' workspace (`None`: used as it is).
+    pub fit: Option<Fit>,
     /// Time to read + process + IK (ms).
     pub elapsed_ms: f64,
 }
@@ -71,38 +76,53 @@ pub fn joint_demos_from_recording(
     joint_demos_from_path(&path, config, started)
 }
 
-/// IK of both hands of a processed hand path.
+/// IK of both hands of a processed hand path; a take that either arm cannot follow is fitted
+/// into the workspace first (when `ik.workspace_fit` is on) and solved again.
 pub fn joint_demos_from_path(
     path: &BimanualHandPath,
     config: &BilboConfig,
     started: Instant,
 ) -> Result<JointDemos, PlanError> {
     let (left_env, right_env) = config.planner_envelopes();
-    let tool = Tool::franka_hand();
-    let step = config.ik.max_joint_velocity / path.rate_hz;
-    let solve = |arm: &'static str,
-                 poses: &[nalgebra::Isometry3<f64>],
-                 env: &bilbo_config::JointLimits,
-                 seed: &Joints|
-     -> Result<(Vec<Joints>, f64, usize), PlanError> {
-        let err = |source| PlanError::Kinematics { arm, source };
-        let limits = IkLimits::new(env.q_min, env.q_max).map_err(err)?;
-        let mut ik = PathIkConfig::new(step, *seed);
-        ik.singularity_weight = config.ik.singularity_weight;
-        let first = poses.first().ok_or_else(|| {
-            PlanError::Dmp(bilbo_dmp::DmpError::Demo("the hand path is empty".into()))
-        })?;
-        let q0 = best_solution(first, seed, &tool, &limits, &ik, 64).map_err(err)?;
-        let sol = solve_path(poses, &q0, &tool, &limits, &ik).map_err(err)?;
-        Ok((sol.joints, sol.largest_step, sol.dls_samples.len()))
+    let limits = |arm: &'static str, env: &bilbo_config::JointLimits| {
+        IkLimits::new(env.q_min, env.q_max).map_err(|source| PlanError::Kinematics { arm, source })
     };
-    // The arms are independent: solve them on two cores.
-    let (left, right) = rayon::join(
-        || solve("left", &path.left, &left_env, &config.ik.seed_left),
-        || solve("right", &path.right, &right_env, &config.ik.seed_right),
-    );
-    let (left, left_step, left_dls) = left?;
-    let (right, right_step, right_dls) = right?;
+    let limits = [limits("left", &left_env)?, limits("right", &right_env)?];
+    let tool = Tool::franka_hand();
+    let (mut solved, mut fit) = (solve_both(path, config, &limits, &tool), None);
+    let mut fitted_path = None;
+    if let Err(PlanError::Kinematics { arm, source }) = &solved
+        && config.ik.workspace_fit
+        && matches!(
+            source,
+            KinematicsError::Unreachable { .. } | KinematicsError::TooFast { .. }
+        )
+    {
+        let frames = config.demonstration.frames.resolve()?;
+        let problem = FitProblem {
+            path,
+            frames: &frames,
+            limits: [&limits[0], &limits[1]],
+            tool: &tool,
+            shoulder_height_m: config.demonstration.reach.shoulder_height_m,
+        };
+        let reason = format!("as recorded, the {arm} arm cannot follow it: {source}");
+        let failed_at = match source {
+            KinematicsError::Unreachable { index, .. } | KinematicsError::TooFast { index, .. } => {
+                vec![*index]
+            }
+            _ => Vec::new(),
+        };
+        let (moved, applied) = problem.fit(&reason, &failed_at)?;
+        solved = solve_both(&moved, config, &limits, &tool);
+        fit = Some(applied);
+        fitted_path = Some(moved);
+    }
+    let [(left, left_sol), (right, right_sol)] = solved?;
+    let path = fitted_path.as_ref().unwrap_or(path);
+    let left_step = left_sol.0;
+    let right_step = right_sol.0;
+    let (left_dls, right_dls) = (left_sol.1, right_sol.1);
     let demo = |rows: Vec<Joints>| {
         JointDemo::new(path.rate_hz, rows)
             .map_err(|reason| PlanError::Dmp(bilbo_dmp::DmpError::Demo(reason)))
@@ -116,11 +136,37 @@ pub fn joint_demos_from_path(
             reach_scale_factor: report.reach_scale_factor,
             max_hand_distance_m: report.max_hand_distance_m,
             ik_largest_step_rad: [left_step, right_step],
+            ik_largest_velocity_rad_s: [left_step * path.rate_hz, right_step * path.rate_hz],
             ik_dls_samples: [left_dls, right_dls],
+            fit,
             elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
         },
         left: demo(left)?,
         right: demo(right)?,
         hand_distance_fraction: path.hand_distance_fraction.clone(),
     })
+}
+
+/// Each arm's joint path (both arms on two cores), with its largest step and DLS sample count.
+#[allow(clippy::type_complexity)]
+fn solve_both(
+    path: &BimanualHandPath,
+    config: &BilboConfig,
+    limits: &[IkLimits; 2],
+    tool: &Tool,
+) -> Result<[(Vec<Joints>, (f64, usize)); 2], PlanError> {
+    let solve = |arm: &'static str, poses: &[nalgebra::Isometry3<f64>], limits, seed: &Joints| {
+        let mut ik = GlobalPathIkConfig::new(config.ik.max_joint_velocity, *seed);
+        ik.q7_grid = config.ik.q7_grid;
+        ik.knot_rate_hz = config.ik.knot_rate_hz;
+        ik.singularity_weight = config.ik.singularity_weight;
+        solve_path_global(poses, path.rate_hz, seed, tool, limits, &ik)
+            .map(|sol| (sol.joints, (sol.largest_step, sol.dls_samples.len())))
+            .map_err(|source| PlanError::Kinematics { arm, source })
+    };
+    let (left, right) = rayon::join(
+        || solve("left", &path.left, &limits[0], &config.ik.seed_left),
+        || solve("right", &path.right, &limits[1], &config.ik.seed_right),
+    );
+    Ok([left?, right?])
 }

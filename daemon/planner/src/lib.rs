@@ -7,6 +7,7 @@ pub mod from_recording;
 pub mod moves;
 pub mod plan;
 pub mod report;
+pub mod workspace_fit;
 
 pub use error::PlanError;
 pub use from_recording::{DemonstrationSummary, JointDemos, joint_demos_from_motive};

@@ -126,7 +126,7 @@ pub fn plan_arms(
     let rest = rest_tolerance(config);
     let mut timings = Timings::default();
     let generated = match method {
-        Method::None | Method::Opt => generate_opt(arms, method, config, &mut timings)?,
+        Method::None | Method::Opt => generate_opt(arms, method, config, rest, &mut timings)?,
         Method::Tau | Method::Tc => match arms.len() {
             1 => generate_classical::<JOINTS>(arms, method, config, rest, &mut timings)?,
             2 => generate_classical::<{ 2 * JOINTS }>(arms, method, config, rest, &mut timings)?,
@@ -203,13 +203,21 @@ fn generate_opt(
     arms: &[ArmInput<'_>],
     method: Method,
     config: &BilboConfig,
+    rest: RestTolerance,
     timings: &mut Timings,
 ) -> Result<Vec<Generated>, PlanError> {
     let cfg = &config.planner.opt;
     let t = Instant::now();
+    let mut notes: Vec<Vec<String>> = vec![Vec::new(); arms.len()];
+    let dense: Vec<Option<JointDemo>> = arms
+        .iter()
+        .zip(&mut notes)
+        .map(|(a, note)| densified_for_fit(a.demo, cfg.kernels, note))
+        .collect::<Result<_, _>>()?;
     let dmps = arms
         .iter()
-        .map(|a| OptDmp::fit(a.demo, cfg))
+        .zip(&dense)
+        .map(|(a, d)| OptDmp::fit(d.as_ref().unwrap_or(a.demo), cfg))
         .collect::<Result<Vec<_>, _>>()?;
     timings.fit_ms = ms(t);
     let unconstrained: Vec<JointTrajectory> = dmps
@@ -240,13 +248,17 @@ fn generate_opt(
     let mut plans = dmps
         .iter()
         .zip(arms)
-        .map(|(d, a)| d.plan(&a.envelope, cfg, None, None))
+        .map(|(d, a)| d.plan(&a.envelope, rest, cfg, None, None))
         .collect::<Result<Vec<_>, _>>()?;
+    for (p, note) in plans.iter_mut().zip(&notes) {
+        p.warnings.splice(0..0, note.iter().cloned());
+    }
     // One timeline: an arm whose QP had to be lengthened sets τ for all.
     let tau = plans.iter().map(|p| p.tau).fold(0.0, f64::max);
     for (i, p) in plans.iter_mut().enumerate() {
         if p.tau < tau {
-            let mut again = dmps[i].plan(&arms[i].envelope, cfg, Some(tau), None)?;
+            let mut again = dmps[i].plan(&arms[i].envelope, rest, cfg, Some(tau), None)?;
+            again.warnings.splice(0..0, notes[i].iter().cloned());
             again.warnings.push(format!(
                 "re-solved at tau = {tau:.3} s to stay synchronised"
             ));
@@ -282,6 +294,39 @@ fn generate_opt(
             }
         })
         .collect())
+}
+
+/// A demonstration with too few samples for the basis (a short move recorded at 60 Hz has
+/// fewer samples than Opt-DMP has weights) is interpolated by a natural cubic spline at an
+/// integer multiple of its rate, so the last sample stays the goal; `None` when it has enough.
+fn densified_for_fit(
+    demo: &JointDemo,
+    kernels: usize,
+    notes: &mut Vec<String>,
+) -> Result<Option<JointDemo>, PlanError> {
+    let n = demo.positions.len();
+    let wanted = 4 * kernels;
+    if n >= wanted {
+        return Ok(None);
+    }
+    let factor = wanted.div_ceil(n.saturating_sub(1).max(1));
+    let rate = demo.rate_hz * factor as f64;
+    let columns = (0..JOINTS)
+        .map(|j| {
+            let values: Vec<f64> = demo.positions.iter().map(|q| q[j]).collect();
+            bilbo_demonstration::resample_scalar(&values, demo.rate_hz, rate)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let len = columns[0].len();
+    let rows: Vec<Joints> = (0..len)
+        .map(|k| std::array::from_fn(|j| columns[j][k]))
+        .collect();
+    notes.push(format!(
+        "the demonstration has {n} samples for {kernels} Opt-DMP weights: fitted to a cubic-spline interpolation of it at {rate} Hz ({len} samples)"
+    ));
+    JointDemo::new(rate, rows)
+        .map(Some)
+        .map_err(|reason| PlanError::Dmp(bilbo_dmp::DmpError::Demo(reason)))
 }
 
 fn generate_classical<const N: usize>(
@@ -348,6 +393,7 @@ fn generate_classical<const N: usize>(
         )?;
         let d = json!({
             "gamma_a": p.gamma_a,
+            "tau_start_s": p.tau_start,
             "attempts": p.attempts,
             "max_tau_s": p.max_tau,
             "kernels": classical.kernels,

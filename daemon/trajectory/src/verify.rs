@@ -98,16 +98,22 @@ pub struct Violation {
 
 impl std::fmt::Display for Violation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Six decimals read well; where they would print value and limit alike (an excess of a
+        // few ulps), both are printed in full so the message never says "x exceeds x".
+        let (value, limit) = (format!("{:.6}", self.value), format!("{:.6}", self.limit));
+        let (value, limit) = if value == limit {
+            (format!("{:?}", self.value), format!("{:?}", self.limit))
+        } else {
+            (value, limit)
+        };
         write!(
             f,
-            "joint {} sample {} (t = {:.3} s): {} {:.6} {} exceeds the limit {:.6}",
+            "joint {} sample {} (t = {:.3} s): {} {value} {} exceeds the limit {limit}",
             self.joint,
             self.sample,
             self.sample as f64 * DT,
             self.quantity.name(),
-            self.value,
             self.quantity.unit(),
-            self.limit
         )
     }
 }
@@ -551,6 +557,78 @@ mod tests {
         let fer = RobotModel::Fer.limits();
         let v = verify(&traj, &fer, RestTolerance::default(), None);
         assert!(v.passed(), "{:?}", v.first_violation);
+    }
+
+    #[test]
+    fn a_message_never_prints_a_value_equal_to_its_limit() {
+        let v = Violation {
+            joint: 3,
+            sample: 7,
+            quantity: Quantity::Velocity,
+            value: -2.1315000000000004,
+            limit: -2.1315,
+        };
+        let text = v.to_string();
+        assert!(text.contains("-2.1315000000000004"), "{text}");
+        assert!(text.contains("limit -2.1315"), "{text}");
+    }
+
+    #[test]
+    fn the_fci_checker_accepts_every_quantity_exactly_at_its_limit() {
+        // One joint, values built so each quantity hits its limit exactly at some step.
+        let mut lim = RobotModel::Fer.limits();
+        lim.dq_max = [1.0; JOINTS];
+        lim.ddq_max = [1000.0; JOINTS];
+        lim.dddq_max = [1e6; JOINTS];
+        let mut checker = FciChecker::at_rest(&lim, &HOME);
+        let mut q = HOME;
+        let mut violations = Vec::new();
+        // Step 1: velocity 1e-3/1e-3 = 1 rad/s (= dq_max), acceleration 1000 (= ddq_max),
+        // jerk 1e6 (= dddq_max): all three exactly at their limits in one step.
+        q[0] += 1e-3;
+        let step = checker.step(&q, 1, true, &mut |v| violations.push(v));
+        assert_eq!(step.velocity[0], 1.0);
+        assert_eq!(step.acceleration[0], 1000.0);
+        assert_eq!(step.jerk[0], 1e6);
+        assert!(violations.is_empty(), "{violations:?}");
+        // A position exactly at q_max.
+        let mut at_max = HOME;
+        at_max[3] = lim.q_max[3];
+        let mut checker = FciChecker::at_rest(&lim, &at_max);
+        checker.step(&at_max, 1, true, &mut |v| violations.push(v));
+        assert!(violations.is_empty(), "{violations:?}");
+        // One ulp above each fails.
+        let mut lim_tight = lim.clone();
+        lim_tight.dq_max[0] = f64::from_bits(1.0f64.to_bits() - 1);
+        let mut checker = FciChecker::at_rest(&lim_tight, &HOME);
+        let mut q = HOME;
+        q[0] += 1e-3;
+        checker.step(&q, 1, true, &mut |v| violations.push(v));
+        assert_eq!(violations.len(), 1);
+        assert_eq!(violations[0].quantity, Quantity::Velocity);
+    }
+
+    #[test]
+    fn the_rest_band_is_inclusive() {
+        let fer = RobotModel::Fer.limits();
+        // A last step of exactly the band's velocity.
+        let mut traj = vec![HOME; 5];
+        traj[4][0] += 1e-6;
+        let band = (traj[4][0] - traj[3][0]) / DT;
+        let accel = (traj[4][0] - 2.0 * traj[3][0] + traj[2][0]) / (DT * DT);
+        let rest = RestTolerance {
+            velocity: band,
+            acceleration: accel,
+        };
+        let v = verify(&traj, &fer, rest, None);
+        assert!(
+            !v.first_violation.as_ref().is_some_and(|f| matches!(
+                f.quantity,
+                Quantity::EndVelocity | Quantity::EndAcceleration
+            )),
+            "{:?}",
+            v.first_violation
+        );
     }
 
     #[test]

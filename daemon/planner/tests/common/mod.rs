@@ -1,0 +1,2 @@
+//! Shared by the planner's integration tests.
+pub mod families;

@@ -1,0 +1,154 @@
+//! The planner on seeded families of ordinary inputs (`bilbo-families`): every case must give
+//! every method a plan that passes its arm's own robot limits. The larger sweep with printed
+//! rates is `examples/family_sweep.rs`; these are fixed seeds, so a failure names a case that
+//! reproduces.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use bilbo_families::{
+    TakeCase, joint_demo_family, one_change_variants, take_family, write_variant,
+};
+use bilbo_mocap::{DEFAULT_MAX_GAP_FRAMES, RigidBodyOptions, read_motive_csv};
+use bilbo_planner::{PlanError, joint_demos_from_motive};
+use common::families::{METHODS, Outcome, run_joint_case, run_take_case, summarise};
+use rayon::prelude::*;
+
+fn assert_all_pass(family: &str, outcomes: &[Outcome]) {
+    let text = summarise(family, outcomes);
+    eprint!("{text}");
+    assert!(outcomes.iter().all(|o| o.failure.is_none()), "{text}");
+}
+
+#[test]
+fn ordinary_joint_demonstrations_plan_with_every_method() {
+    let config = bilbo_config::defaults().unwrap();
+    let envelope = config.planner_envelopes().0;
+    let cases = joint_demo_family(20261223, 12, &envelope);
+    let outcomes: Vec<_> = cases
+        .par_iter()
+        .flat_map_iter(|c| METHODS.iter().map(|&m| run_joint_case(c, m, &config)))
+        .collect();
+    assert_all_pass("joint demos", &outcomes);
+}
+
+fn source_take(test: &str) -> Option<(bilbo_mocap::RigidBodyRecording, [String; 2])> {
+    let path = bilbo_testdata::data_file(test, "bilbo-demo/10l_bag_flip.csv")?;
+    let config = bilbo_config::defaults().unwrap();
+    let names = [
+        config.demonstration.left_body.clone(),
+        config.demonstration.right_body.clone(),
+    ];
+    Some((
+        read_motive_csv(&path, &RigidBodyOptions::bodies(names.clone())).unwrap(),
+        names,
+    ))
+}
+
+#[test]
+fn takes_changed_one_way_plan_with_every_method() {
+    let Some((source, names)) = source_take("takes_changed_one_way_plan_with_every_method") else {
+        return;
+    };
+    let names = [names[0].as_str(), names[1].as_str()];
+    let config = bilbo_config::defaults().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cases: Vec<TakeCase> = one_change_variants(DEFAULT_MAX_GAP_FRAMES)
+        .into_iter()
+        .map(|(name, variant)| TakeCase {
+            name: name.to_string(),
+            csv: write_variant(&source, names, &variant, 5).unwrap(),
+            variant,
+        })
+        .collect();
+    let outcomes: Vec<_> = cases
+        .par_iter()
+        .flat_map_iter(|c| {
+            METHODS
+                .iter()
+                .map(|&m| run_take_case(c, m, &config, dir.path()))
+        })
+        .collect();
+    assert_all_pass("takes, one change each", &outcomes);
+}
+
+#[test]
+fn random_takes_plan_with_every_method() {
+    let Some((source, names)) = source_take("random_takes_plan_with_every_method") else {
+        return;
+    };
+    let names = [names[0].as_str(), names[1].as_str()];
+    let config = bilbo_config::defaults().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cases = take_family(&source, names, 77, 6, DEFAULT_MAX_GAP_FRAMES).unwrap();
+    let outcomes: Vec<_> = cases
+        .par_iter()
+        .flat_map_iter(|c| {
+            METHODS
+                .iter()
+                .map(|&m| run_take_case(c, m, &config, dir.path()))
+        })
+        .collect();
+    assert_all_pass("takes, random", &outcomes);
+}
+
+#[test]
+fn a_take_out_of_reach_is_fitted_and_reported() {
+    // Both arm bases 25 cm further apart than configured: as recorded, the hands' path leaves
+    // the arms' workspace; the fit must bring it back and say how.
+    let Some(path) = bilbo_testdata::data_file(
+        "a_take_out_of_reach_is_fitted_and_reported",
+        "bilbo-demo/10l_bag_flip.csv",
+    ) else {
+        return;
+    };
+    let mut config = bilbo_config::defaults().unwrap();
+    config.demonstration.frames.left_base_in_world.translation_m[0] -= 0.2;
+    config
+        .demonstration
+        .frames
+        .right_base_in_world
+        .translation_m[0] += 0.2;
+    config.demonstration.frames.left_base_in_world.translation_m[1] += 0.25;
+    let mut no_fit = config.clone();
+    no_fit.ik.workspace_fit = false;
+    let refused = joint_demos_from_motive(&path, &no_fit);
+    assert!(
+        matches!(refused, Err(PlanError::Kinematics { .. })),
+        "without the fit the take must fail: {:?}",
+        refused.map(|d| d.summary)
+    );
+    let demos = joint_demos_from_motive(&path, &config).unwrap();
+    let fit = demos.summary.fit.as_ref().expect("a fit is reported");
+    assert!(fit.reason.contains("cannot follow"), "{fit:?}");
+    let moved = fit.translation_m.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(
+        moved > 0.0 || fit.rotation_deg != 0.0 || fit.scale < 1.0,
+        "{fit:?}"
+    );
+}
+
+#[test]
+fn a_take_no_fit_can_bring_within_reach_is_refused_with_the_sample_and_arm() {
+    let Some(path) = bilbo_testdata::data_file(
+        "a_take_no_fit_can_bring_within_reach_is_refused_with_the_sample_and_arm",
+        "bilbo-demo/10l_bag_flip.csv",
+    ) else {
+        return;
+    };
+    // The left arm 1.5 m further away: no shift within the search's bounds reaches it.
+    let mut config = bilbo_config::defaults().unwrap();
+    config.demonstration.frames.left_base_in_world.translation_m[0] -= 1.5;
+    match joint_demos_from_motive(&path, &config) {
+        Err(PlanError::NoFit(e)) => {
+            let text = e.to_string();
+            assert_eq!(e.arm, "left", "{text}");
+            assert!(text.contains("at sample"), "{text}");
+            assert!(e.distance_m > 1.0, "{text}");
+        }
+        other => panic!(
+            "expected a refusal naming the arm, got {:?}",
+            other.map(|d| d.summary)
+        ),
+    }
+}
