@@ -86,32 +86,28 @@ pub fn opt_points400(i: &Inputs, strategy: ConstraintStrategy) -> OptConfig {
 /// Fit + solve for one arm.
 pub fn opt_one_arm(i: &Inputs, cfg: &OptConfig) -> JointTrajectory {
     let dmp = OptDmp::fit(&i.left, cfg).unwrap();
-    dmp.plan(
-        &i.envelope,
-        bilbo_trajectory::RestTolerance::default(),
-        cfg,
-        None,
-        None,
-    )
-    .unwrap()
-    .trajectory
+    dmp.plan(&i.envelope, RestTolerance::default(), cfg, None, None)
+        .unwrap()
+        .trajectory
 }
 
 /// Fit + solve for both arms (the arms in parallel, and each arm's joints in parallel).
 pub fn opt_both_arms(i: &Inputs, cfg: &OptConfig) -> (JointTrajectory, JointTrajectory) {
-    let solve = |d: &JointDemo| {
-        let dmp = OptDmp::fit(d, cfg).unwrap();
-        dmp.plan(
-            &i.envelope,
-            bilbo_trajectory::RestTolerance::default(),
-            cfg,
-            None,
-            None,
-        )
-        .unwrap()
-        .trajectory
-    };
-    rayon::join(|| solve(&i.left), || solve(&i.right))
+    // As the planner does it: both fits, then every joint of both arms in one parallel pass.
+    let (l, r) = rayon::join(
+        || OptDmp::fit(&i.left, cfg).unwrap(),
+        || OptDmp::fit(&i.right, cfg).unwrap(),
+    );
+    let mut plans = bilbo_dmp::plan_together(
+        &[(&l, &i.envelope), (&r, &i.envelope)],
+        RestTolerance::default(),
+        cfg,
+        None,
+        None,
+    )
+    .unwrap();
+    let right = plans.remove(1).trajectory;
+    (plans.remove(0).trajectory, right)
 }
 
 /// A 14-DoF classical DMP (both arms in one system), fitted once.

@@ -18,7 +18,7 @@ pub use arms::ArmSlot;
 pub use classical::{ClassicalDmp, Rollout, StopRule};
 pub use error::DmpError;
 pub use gmp::GmpBasis;
-pub use opt_dmp::{JointSolve, OptDmp, OptPlan};
+pub use opt_dmp::{JointSolve, OptDmp, OptPlan, plan_together};
 pub use tau_dmp::{TauPlanArms, plan_tau_arms};
 pub use tc_dmp::{
     TcLimits, TcParams, TcPlanArms, jerk_bounded_start, plan_tc_arms, rollout_tc, rollout_tc_from,

@@ -176,48 +176,87 @@ impl OptDmp {
         tau: Option<f64>,
         start: Option<&Joints>,
     ) -> Result<OptPlan, DmpError> {
-        let nominal = tau.unwrap_or(self.demo_duration);
-        let max_tau = nominal * cfg.max_tau_factor;
-        let offset = self.offset(start);
-        let mut tau = nominal;
-        let mut warnings = Vec::new();
-        loop {
-            let problem = Problem::new(&self.basis, tau, cfg, rest);
-            let results: Vec<Result<Solved, DmpError>> = (0..JOINTS)
-                .into_par_iter()
-                .map(|j| {
-                    problem.solve_joint_recovering(j, &self.weights[j], offset[j], limits, cfg)
-                })
-                .collect();
-            let failed = results.iter().find_map(|r| match r {
-                Err(
-                    e @ (DmpError::Infeasible { joint, .. }
-                    | DmpError::Solver { joint, .. }
-                    | DmpError::NoConvergence { joint, .. }),
-                ) => Some((*joint, e.to_string())),
-                _ => None,
-            });
-            if let Some((joint, reason)) = failed {
-                let next = tau * cfg.tau_growth;
-                if next > max_tau + 1e-9 {
-                    return Err(DmpError::Infeasible { joint, tau, reason });
-                }
-                warnings.push(format!(
-                    "recovered: {reason} at tau = {tau:.3} s; lengthened tau to {next:.3} s"
-                ));
-                tau = next;
-                continue;
+        let mut plans = plan_together(&[(self, limits)], rest, cfg, tau, start)?;
+        Ok(plans.remove(0))
+    }
+}
+
+/// Plans several primitives (the arms of a bimanual motion) on one timeline: every joint of
+/// every arm is solved in one parallel pass at one τ, and a failure of any lengthens τ for all,
+/// so the arms stay synchronised without re-solving one of them. Primitives that share the
+/// basis (the same kernels and width) share the per-τ matrices. `start` (the commanded
+/// position to start from) applies to every arm; the planner passes it for one arm only.
+///
+/// # Errors
+/// As [`OptDmp::plan`].
+pub fn plan_together(
+    arms: &[(&OptDmp, &JointLimits)],
+    rest: RestTolerance,
+    cfg: &OptConfig,
+    tau: Option<f64>,
+    start: Option<&Joints>,
+) -> Result<Vec<OptPlan>, DmpError> {
+    let Some((first, _)) = arms.first() else {
+        return Ok(Vec::new());
+    };
+    let nominal = tau.unwrap_or_else(|| {
+        arms.iter()
+            .map(|(d, _)| d.demo_duration)
+            .fold(first.demo_duration, f64::max)
+    });
+    let max_tau = nominal * cfg.max_tau_factor;
+    let offsets: Vec<Joints> = arms.iter().map(|(d, _)| d.offset(start)).collect();
+    let mut tau = nominal;
+    let mut warnings = Vec::new();
+    loop {
+        let shared = Problem::new(&first.basis, tau, cfg, rest);
+        let own: Vec<Option<Problem>> = arms
+            .iter()
+            .map(|(d, _)| (d.basis != first.basis).then(|| Problem::new(&d.basis, tau, cfg, rest)))
+            .collect();
+        let problem = |a: usize| own[a].as_ref().unwrap_or(&shared);
+        let results: Vec<Result<Solved, DmpError>> = (0..arms.len() * JOINTS)
+            .into_par_iter()
+            .map(|k| {
+                let (a, j) = (k / JOINTS, k % JOINTS);
+                let (dmp, limits) = arms[a];
+                problem(a).solve_joint_recovering(j, &dmp.weights[j], offsets[a][j], limits, cfg)
+            })
+            .collect();
+        let failed = results.iter().find_map(|r| match r {
+            Err(
+                e @ (DmpError::Infeasible { joint, .. }
+                | DmpError::Solver { joint, .. }
+                | DmpError::NoConvergence { joint, .. }),
+            ) => Some((*joint, e.to_string())),
+            _ => None,
+        });
+        if let Some((joint, reason)) = failed {
+            let next = tau * cfg.tau_growth;
+            if next > max_tau + 1e-9 {
+                return Err(DmpError::Infeasible { joint, tau, reason });
             }
+            warnings.push(format!(
+                "recovered: {reason} at tau = {tau:.3} s; lengthened tau to {next:.3} s"
+            ));
+            tau = next;
+            continue;
+        }
+        let mut plans = Vec::with_capacity(arms.len());
+        let mut results = results.into_iter();
+        for (a, (dmp, _)) in arms.iter().enumerate() {
             let mut solved = Vec::with_capacity(JOINTS);
-            for r in results {
+            let mut arm_warnings = warnings.clone();
+            for r in results.by_ref().take(JOINTS) {
                 let r = r?;
                 if let Some(note) = r.recovery {
-                    warnings.push(note);
+                    arm_warnings.push(note);
                 }
                 solved.push((r.weights, r.report));
             }
-            return Ok(problem.assemble(solved, &self.weights, offset, start, warnings));
+            plans.push(problem(a).assemble(solved, &dmp.weights, offsets[a], start, arm_warnings));
         }
+        return Ok(plans);
     }
 }
 
@@ -247,6 +286,8 @@ enum Kind {
 /// The per-τ matrices shared by all joints, in whitened coordinates z (u = T z).
 struct Problem {
     tau: f64,
+    /// Number of basis functions (the QP's dimension).
+    kernels: usize,
     /// T.
     whiten: DMatrix<f64>,
     /// (Po T)ᵀ: maps objective targets to −q_z.
@@ -279,7 +320,16 @@ struct Solved {
 struct Effort {
     max_iter: u32,
     refinement: bool,
+    /// Clarabel's gap and feasibility tolerances (its defaults are 1e-8).
+    tolerance: f64,
 }
+
+/// The tolerance of the constraint-generation rounds that only locate violations: they need
+/// the solution's shape, not its last digits. The round that ends the loop is solved again at
+/// [`FINAL_TOLERANCE`] and checked again.
+const SEARCH_TOLERANCE: f64 = 1e-5;
+/// The tolerance of the solution that is returned (Clarabel's default).
+const FINAL_TOLERANCE: f64 = 1e-8;
 
 enum Grid {
     /// Positions of every 1 kHz sample in z (rows), differenced on demand.
@@ -382,6 +432,7 @@ impl Problem {
         };
         Problem {
             tau,
+            kernels: n,
             whiten,
             objective_t,
             objective: po,
@@ -407,12 +458,14 @@ impl Problem {
         let normal = Effort {
             max_iter: cfg.max_iter,
             refinement: false,
+            tolerance: FINAL_TOLERANCE,
         };
         match self.solve_joint(j, w0, offset, limits, cfg, normal) {
             Err(first @ DmpError::Solver { .. }) => {
                 let careful = Effort {
                     max_iter: cfg.max_iter.saturating_mul(4),
                     refinement: true,
+                    tolerance: FINAL_TOLERANCE,
                 };
                 let (weights, report) = self.solve_joint(j, w0, offset, limits, cfg, careful)?;
                 Ok(Solved {
@@ -463,9 +516,20 @@ impl Problem {
             iterations: 0,
             solver_time: 0.0,
         };
+        // Rounds that locate violations run at a looser tolerance; the last one is repeated
+        // at the final tolerance and checked again.
+        let mut searching = true;
         loop {
             report.rounds += 1;
-            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, effort)?;
+            let round = Effort {
+                tolerance: if searching {
+                    effort.tolerance.max(SEARCH_TOLERANCE)
+                } else {
+                    effort.tolerance
+                },
+                ..effort
+            };
+            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, round)?;
             report.iterations += iterations;
             report.solver_time += time;
             match status {
@@ -491,6 +555,10 @@ impl Problem {
                 | self.add_rest_violations(&z, &mut rows, &mut seen);
             report.rows = rows.len();
             if !violated {
+                if searching {
+                    searching = false;
+                    continue;
+                }
                 return Ok((&self.whiten * z, report));
             }
             if rows.len() == before || report.rounds >= cfg.max_rounds {
@@ -545,6 +613,9 @@ impl Problem {
             .direct_solve_method("qdldl".to_string())
             .equilibrate_enable(true)
             .iterative_refinement_enable(effort.refinement)
+            .tol_gap_abs(effort.tolerance)
+            .tol_gap_rel(effort.tolerance)
+            .tol_feas(effort.tolerance)
             .build()
             .map_err(|e| DmpError::Solver {
                 joint: 0,
@@ -629,8 +700,9 @@ impl Problem {
                     let shift = if kind == Kind::Position { offset } else { 0.0 };
                     for upper in [true, false] {
                         let excess = |k: usize| bounds.excess(kind, values[k] + shift, upper);
-                        for k in worst_of_runs(mat.nrows(), excess) {
-                            violated = true;
+                        let gap = (mat.nrows() / (2 * self.kernels)).max(1);
+                        for k in peaks_of_runs(mat.nrows(), gap, |k| excess(k) + NEAR_ACTIVE) {
+                            violated |= excess(k) > 0.0;
                             if seen.insert((kind, k, upper)) {
                                 let r: Vec<f64> = mat.row(k).iter().copied().collect();
                                 rows.push(bounds.row(kind, &r, upper, offset));
@@ -680,9 +752,15 @@ impl Problem {
                                 bounds.excess(kind, values[p], upper)
                             }
                         };
-                        for p in worst_of_runs(len, excess) {
-                            violated = true;
-                            if !seen.insert((kind, p, upper)) && kind != Kind::Velocity {
+                        let gap = (len / (2 * self.kernels)).max(1);
+                        for p in peaks_of_runs(len, gap, |p| excess(p) + NEAR_ACTIVE) {
+                            let real = excess(p) > 0.0;
+                            violated |= real;
+                            // A curve cut is re-linearised while it is violated; any other row
+                            // is added once.
+                            let fresh = seen.insert((kind, p, upper));
+                            let recut = kind == Kind::Velocity && real;
+                            if !(fresh || recut) {
                                 continue;
                             }
                             let r = difference_row(positions, kind, p);
@@ -836,7 +914,56 @@ fn difference_row(positions: &DMatrix<f64>, kind: Kind, p: usize) -> Vec<f64> {
     out
 }
 
+/// The samples to add from each maximal run of positive excess: its worst sample, and up to
+/// `PEAKS_PER_RUN − 1` further local maxima of the excess at least `gap` samples from the ones
+/// taken. A long run usually has several active points at the optimum (the basis can bend
+/// only once per kernel width); taking them in one round instead of one per round halves the
+/// constraint-generation rounds, and each round is a full interior-point solve.
+fn peaks_of_runs(len: usize, gap: usize, excess: impl Fn(usize) -> f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < len {
+        if excess(k) <= 0.0 {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < len && excess(k) > 0.0 {
+            k += 1;
+        }
+        let run: Vec<(usize, f64)> = (start..k).map(|i| (i, excess(i))).collect();
+        let mut peaks: Vec<(usize, f64)> = run
+            .iter()
+            .enumerate()
+            .filter(|(r, (_, e))| {
+                (*r == 0 || run[r - 1].1 <= *e) && (r + 1 == run.len() || run[r + 1].1 <= *e)
+            })
+            .map(|(_, p)| *p)
+            .collect();
+        peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut taken: Vec<usize> = Vec::new();
+        for (i, _) in peaks {
+            if taken.len() == PEAKS_PER_RUN {
+                break;
+            }
+            if taken.iter().all(|&t| t.abs_diff(i) >= gap) {
+                taken.push(i);
+            }
+        }
+        out.extend(taken);
+    }
+    out
+}
+
+/// Rows added per run of violations and round (see [`peaks_of_runs`]).
+const PEAKS_PER_RUN: usize = 3;
+/// Samples within this relative distance of a limit count as "about to be violated" once
+/// anything is violated: their rows join the same round. At the optimum the active rows sit in
+/// clusters, and the samples next to an active one are the next round's violations otherwise.
+const NEAR_ACTIVE: f64 = 0.02;
+
 /// Indices of the worst sample in each maximal run of samples with positive excess.
+#[cfg(test)]
 fn worst_of_runs(len: usize, excess: impl Fn(usize) -> f64) -> Vec<usize> {
     let mut out = Vec::new();
     let mut best: Option<(usize, f64)> = None;

@@ -23,6 +23,9 @@
 //!    previous sample is taken. Where the guide's q7 has no solution within the speed bound, a
 //!    small search around it is tried, then damped least squares from the previous sample (the
 //!    fallback, counted in [`PathIkSolution::dls_samples`]).
+//! 5. **Finer knots if needed.** A path can need between two knots what the knots did not
+//!    show (a singularity passed between them). When the dense pass fails on knots coarser
+//!    than the samples, the choice is made again with a knot on every sample.
 //!
 //! Errors name the sample and the reason: no q7 reaches the pose within the joint limits
 //! ([`KinematicsError::Unreachable`]), or every way through needs a joint faster than the bound

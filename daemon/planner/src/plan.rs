@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use bilbo_config::{BilboConfig, JOINTS, JointLimits, Method};
 use bilbo_dmp::classical::{ClassicalDmp, StopRule, rollout_constant_tau};
-use bilbo_dmp::{ArmSlot, OptDmp, plan_tau_arms, plan_tc_arms};
+use bilbo_dmp::{ArmSlot, OptDmp, plan_tau_arms, plan_tc_arms, plan_together};
 use bilbo_trajectory::{JointDemo, JointTrajectory, Joints, RestTolerance, verify};
 use serde_json::json;
 
@@ -245,25 +245,15 @@ fn generate_opt(
             .collect());
     }
     let t = Instant::now();
-    let mut plans = dmps
+    // One timeline: every joint of both arms solved together at one τ.
+    let together: Vec<(&OptDmp, &JointLimits)> = dmps
         .iter()
         .zip(arms)
-        .map(|(d, a)| d.plan(&a.envelope, rest, cfg, None, None))
-        .collect::<Result<Vec<_>, _>>()?;
+        .map(|(d, a)| (d, &a.envelope))
+        .collect();
+    let mut plans = plan_together(&together, rest, cfg, None, None)?;
     for (p, note) in plans.iter_mut().zip(&notes) {
         p.warnings.splice(0..0, note.iter().cloned());
-    }
-    // One timeline: an arm whose QP had to be lengthened sets τ for all.
-    let tau = plans.iter().map(|p| p.tau).fold(0.0, f64::max);
-    for (i, p) in plans.iter_mut().enumerate() {
-        if p.tau < tau {
-            let mut again = dmps[i].plan(&arms[i].envelope, rest, cfg, Some(tau), None)?;
-            again.warnings.splice(0..0, notes[i].iter().cloned());
-            again.warnings.push(format!(
-                "re-solved at tau = {tau:.3} s to stay synchronised"
-            ));
-            *p = again;
-        }
     }
     timings.solve_ms = ms(t);
     Ok(plans

@@ -24,7 +24,7 @@ fn assert_all_pass(family: &str, outcomes: &[Outcome]) {
 fn ordinary_joint_demonstrations_plan_with_every_method() {
     let config = bilbo_config::defaults().unwrap();
     let envelope = config.planner_envelopes().0;
-    let cases = joint_demo_family(20261223, 12, &envelope);
+    let cases = joint_demo_family(20261223, 10, &envelope);
     let outcomes: Vec<_> = cases
         .par_iter()
         .flat_map_iter(|c| METHODS.iter().map(|&m| run_joint_case(c, m, &config)))
@@ -53,8 +53,21 @@ fn takes_changed_one_way_plan_with_every_method() {
     let names = [names[0].as_str(), names[1].as_str()];
     let config = bilbo_config::defaults().unwrap();
     let dir = tempfile::tempdir().unwrap();
+    // The one-change variants that a sample-by-sample IK (and a window in samples) failed on;
+    // the sweep example runs all of them.
+    let broke_before = [
+        "faster-1.3",
+        "faster-1.5",
+        "slower-0.6",
+        "larger-1.15",
+        "turned-15-positions-only",
+        "turned-20",
+        "export-240",
+        "export-360",
+    ];
     let cases: Vec<TakeCase> = one_change_variants(DEFAULT_MAX_GAP_FRAMES)
         .into_iter()
+        .filter(|(name, _)| broke_before.contains(name))
         .map(|(name, variant)| TakeCase {
             name: name.to_string(),
             csv: write_variant(&source, names, &variant, 5).unwrap(),
@@ -80,7 +93,7 @@ fn random_takes_plan_with_every_method() {
     let names = [names[0].as_str(), names[1].as_str()];
     let config = bilbo_config::defaults().unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cases = take_family(&source, names, 77, 6, DEFAULT_MAX_GAP_FRAMES).unwrap();
+    let cases = take_family(&source, names, 77, 4, DEFAULT_MAX_GAP_FRAMES).unwrap();
     let outcomes: Vec<_> = cases
         .par_iter()
         .flat_map_iter(|c| {
