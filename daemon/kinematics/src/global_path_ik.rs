@@ -288,19 +288,63 @@ fn candidates_at(
 ) -> Vec<Node> {
     let mut out = Vec::new();
     for cell in 0..grid.cells {
-        for s in solve_flange_unchecked(flange, grid.value(cell), limits, seed).iter() {
-            let mut band = band_cost(limits, &s.q, config.limit_band);
-            if config.singularity_weight > 0.0 {
-                let sigma = smallest_singular_value(&s.q, tool);
-                if sigma < config.singularity_band {
-                    let x = (config.singularity_band - sigma) / config.singularity_band;
-                    band += config.singularity_weight / config.limit_weight.max(1e-12) * x * x;
-                }
-            }
-            out.push(Node { cell, q: s.q, band });
+        push_solutions(
+            &mut out,
+            flange,
+            grid.value(cell),
+            cell,
+            tool,
+            limits,
+            seed,
+            config,
+        );
+    }
+    if out.is_empty() {
+        // The pose may be reachable only in a q7 band narrower than a cell: look closer
+        // before calling it unreachable (rare, so the cost does not matter).
+        for k in 0..grid.cells * FINE_SWEEP {
+            let q7 = grid.lo + (k as f64 + 0.5) * grid.spacing() / FINE_SWEEP as f64;
+            push_solutions(
+                &mut out,
+                flange,
+                q7,
+                k / FINE_SWEEP,
+                tool,
+                limits,
+                seed,
+                config,
+            );
         }
     }
     out
+}
+
+/// Sub-cells per q7 cell of the closer look at a pose without candidates on the grid.
+const FINE_SWEEP: usize = 16;
+
+/// Every valid solution at one q7, as candidates of `cell`.
+#[allow(clippy::too_many_arguments)]
+fn push_solutions(
+    out: &mut Vec<Node>,
+    flange: &IsometryMatrix3<f64>,
+    q7: f64,
+    cell: usize,
+    tool: &Tool,
+    limits: &JointLimits,
+    seed: &[f64; DOF],
+    config: &GlobalPathIkConfig,
+) {
+    for s in solve_flange_unchecked(flange, q7, limits, seed).iter() {
+        let mut band = band_cost(limits, &s.q, config.limit_band);
+        if config.singularity_weight > 0.0 {
+            let sigma = smallest_singular_value(&s.q, tool);
+            if sigma < config.singularity_band {
+                let x = (config.singularity_band - sigma) / config.singularity_band;
+                band += config.singularity_weight / config.limit_weight.max(1e-12) * x * x;
+            }
+        }
+        out.push(Node { cell, q: s.q, band });
+    }
 }
 
 /// The cheapest way through the knots' candidates (see the module docs), one node per knot.

@@ -65,6 +65,15 @@ fn main() {
         config.demonstration.right_body.as_str(),
     ];
     let source = read_motive_csv(&take, &RigidBodyOptions::bodies(names)).unwrap();
+    let real = bilbo_planner::joint_demos_from_motive(&take, &config).unwrap();
+    println!(
+        "the real take: IK largest joint speed left {:.2}, right {:.2} rad/s, DLS samples {:?}, fit {:?}, {:.1} ms",
+        real.summary.ik_largest_velocity_rad_s[0],
+        real.summary.ik_largest_velocity_rad_s[1],
+        real.summary.ik_dls_samples,
+        real.summary.fit,
+        real.summary.elapsed_ms
+    );
     let dir = tempfile::tempdir().unwrap();
     let named: Vec<TakeCase> = one_change_variants(DEFAULT_MAX_GAP_FRAMES)
         .into_iter()
