@@ -63,6 +63,10 @@ pub struct ControlConfig {
     pub max_perception_age_ms: u64,
     /// Largest difference of the two arms' plan indices (samples).
     pub max_index_divergence: u64,
+    /// Setpoints each arm thread keeps written ahead of what its robot has consumed (the
+    /// robot's clock sets the pace; see bilbo-control-core's `pacing`): how long the daemon
+    /// may stall before a robot misses a cycle, and how much later a stop reaches it (ms).
+    pub setpoint_lead: u64,
     /// How far ahead of "now" an accepted plan starts, so both arm threads have it (ms).
     pub start_delay_ms: u64,
     /// Fraction of the acceleration limit the synchronised stop may use (0, 1].
@@ -121,6 +125,24 @@ pub struct ArmConfig {
     pub address: String,
     /// Where the simulated arm starts (rad).
     pub start_q: [f64; 7],
+    /// Whether the `franka` backend insists on a real-time kernel (see [`RealtimePolicy`]).
+    pub realtime: RealtimePolicy,
+    /// The simulated arm's clock rate relative to nominal 1 kHz (`sim` backend): a real
+    /// controller's clock is its own, close to but never exactly the PC's, and this lets the
+    /// whole stack be run against a robot clock that is off (e.g. 0.95 or 1.04).
+    pub sim_clock_rate: f64,
+}
+
+/// What the `franka` backend does about real-time scheduling (franka-rs's `RealtimeConfig`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RealtimePolicy {
+    /// Refuse to connect unless the kernel is PREEMPT_RT and the control thread can be made
+    /// SCHED_FIFO (Franka's requirement for a real arm).
+    Enforce,
+    /// Connect on any kernel (a simulator, a first trial): the loop may then miss the robot's
+    /// 1 ms cycles under load.
+    Ignore,
 }
 
 /// Which arm driver a bilbo-arm runs.

@@ -2,6 +2,14 @@
 
 use crate::schema::BilboConfig;
 
+/// Slowest simulated robot clock, relative to nominal.
+pub const MIN_SIM_CLOCK_RATE: f64 = 0.5;
+/// Fastest simulated robot clock, relative to nominal.
+pub const MAX_SIM_CLOCK_RATE: f64 = 2.0;
+/// Longest lead of the setpoint stream over a robot's consumption: what the arm's jitter
+/// buffer (256 setpoints) holds with room to spare.
+pub const MAX_SETPOINT_LEAD: u64 = 200;
+
 /// A rejected key.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Invalid {
@@ -66,6 +74,11 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "2..=10000 ms",
     )?;
     check(
+        (2..=MAX_SETPOINT_LEAD).contains(&k.setpoint_lead),
+        "control.setpoint_lead",
+        "2..=200 setpoints (ms at the robot's rate)",
+    )?;
+    check(
         k.max_planner_age_ms > 0,
         "control.max_planner_age_ms",
         "> 0",
@@ -103,6 +116,12 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
             a.backend != crate::schema::ArmBackendKind::Franka || !a.address.trim().is_empty(),
             &format!("arms.{arm}.address"),
             "the control box's IP address (the franka backend needs one)",
+        )?;
+        check(
+            a.sim_clock_rate.is_finite()
+                && (MIN_SIM_CLOCK_RATE..=MAX_SIM_CLOCK_RATE).contains(&a.sim_clock_rate),
+            &format!("arms.{arm}.sim_clock_rate"),
+            "a rate relative to 1 kHz in [0.5, 2] (1 = nominal)",
         )?;
     }
 

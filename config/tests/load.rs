@@ -135,3 +135,32 @@ fn user_bags_are_found_and_checked() {
     let err = load(Some(bad.path()), &[]).unwrap_err().to_string();
     assert!(err.contains("bags[0]") && err.contains("width_m"), "{err}");
 }
+
+#[test]
+fn arm_realtime_policy_defaults_to_enforce_and_takes_only_its_two_values() {
+    let c = load(None, &[]).unwrap().config;
+    assert_eq!(c.arms.left.realtime, bilbo_config::RealtimePolicy::Enforce);
+    assert_eq!(c.arms.right.realtime, bilbo_config::RealtimePolicy::Enforce);
+    let c = load(None, &["arms.right.realtime=\"ignore\"".into()])
+        .unwrap()
+        .config;
+    assert_eq!(c.arms.right.realtime, bilbo_config::RealtimePolicy::Ignore);
+    let text = load(None, &["arms.left.realtime=\"sometimes\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(text.contains("arms.left.realtime"), "{text}");
+    assert!(text.contains("enforce"), "{text}");
+}
+
+#[test]
+fn sim_clock_rate_outside_its_range_is_rejected() {
+    let c = load(None, &["arms.left.sim_clock_rate=0.95".into()])
+        .unwrap()
+        .config;
+    assert_eq!(c.arms.left.sim_clock_rate, 0.95);
+    let text = load(None, &["arms.right.sim_clock_rate=0".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(text.contains("arms.right.sim_clock_rate"), "{text}");
+    assert!(text.contains("[0.5, 2]"), "{text}");
+}

@@ -99,12 +99,14 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     // A development machine is not a robot PC: without PREEMPT_RT and an isolated core its
     // scheduler loses whole 1 ms periods now and then, and each delays that arm's stream by a
     // tick. The demo's simulated arms therefore buffer 50 ms of setpoints (production: 2 ms),
+    // the daemon keeps 50 setpoints written ahead of each arm (production: 4), the arms
     // tolerate 200 ms without a new setpoint before the lost-packet stop (Franka: 20 ms), and
     // the daemon's supervision bounds are widened to match; every setpoint is still checked
     // against the limits exactly as the Franka controller does.
     let mut overrides = vec![
         "control.max_arm_state_age_ms=1000".to_owned(),
         "control.max_index_divergence=1000".to_owned(),
+        "control.setpoint_lead=50".to_owned(),
     ];
     overrides.extend(a.overrides.iter().cloned());
     overrides.push(format!("control.recording_dir={}", out.display()));

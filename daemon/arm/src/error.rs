@@ -90,7 +90,11 @@ pub enum ArmError {
         library_version: u16,
     },
     /// A real-time requirement of the real robot is not met (kernel, priority).
-    #[error("franka at {address}: real-time requirement not met: {message}")]
+    #[error(
+        "franka at {address}: real-time requirement not met: {message} (a real arm needs a \
+         PREEMPT_RT kernel and SCHED_FIFO rights; for a simulator or a first trial on a stock \
+         kernel set arms.<arm>.realtime = \"ignore\")"
+    )]
     Realtime {
         /// Robot address.
         address: String,

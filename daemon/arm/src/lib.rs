@@ -10,6 +10,10 @@
 //! - [`franka_backend`]: a real FER or FR3 over FCI with franka-rs; [`franka_convert`] holds
 //!   the pure translations of its types.
 //! - [`driver`]: the trait, and the sim as one of its implementations.
+//! - [`intake`]: from latest-value blackboard reads back to the writer's complete, ordered
+//!   stream (stream start, rebuilding from the history, rebasing, silence); [`recovery`]:
+//!   when a new stream may clear an error the lost one caused; [`wire`]: the translations to
+//!   and from the shared-memory types.
 //!
 //! Pure library: no IPC, no threads, no clocks (a tick is a parameter); the franka backend's
 //! time is the robot's.
@@ -18,17 +22,22 @@ pub mod driver;
 pub mod error;
 pub mod franka_backend;
 pub mod franka_convert;
+pub mod intake;
 pub mod jitter_buffer;
+pub mod recovery;
 pub mod setpoint;
 pub mod sim;
 pub mod state;
 pub mod tracking;
+pub mod wire;
 
 pub use driver::{ArmDriver, SimDriver};
 pub use error::ArmError;
 pub use franka_backend::{FrankaArm, FrankaConfig, FrankaRobot};
 pub use franka_convert::ReportedVelocityLimits;
+pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};
 pub use jitter_buffer::{JitterBuffer, JitterStats, PushOutcome};
+pub use recovery::StreamRecovery;
 pub use setpoint::{SeqGate, Setpoint};
 pub use sim::{SimConfig, SimStats, SimulatedArm};
 pub use state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};

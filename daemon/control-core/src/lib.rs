@@ -9,6 +9,8 @@
 //! - [`streamer`]: the per-arm 1 kHz state machine; every setpoint passes the FCI check before it
 //!   is emitted.
 //! - [`schedule`]: absolute deadlines, overruns skipped and counted.
+//! - [`pacing`]: how many setpoints an arm thread writes per tick so that each robot is fed at
+//!   its own clock.
 //! - [`stats`]: preallocated latency histograms and their snapshot for the status service.
 //! - [`supervisor`]: when to stop (stale arm state, arm errors, lost heartbeats, signals).
 //!
@@ -20,6 +22,7 @@ pub mod acceptance;
 pub mod arm;
 pub mod clock;
 pub mod commanded;
+pub mod pacing;
 pub mod schedule;
 pub mod stats;
 pub mod stop;
@@ -30,6 +33,7 @@ pub use acceptance::{AcceptedPlan, Rejection, accept_trajectory};
 pub use arm::Arm;
 pub use clock::{Clock, SimClock};
 pub use commanded::CommandedState;
+pub use pacing::{Due, Pacer, Pacing};
 pub use schedule::{Schedule, ScheduleError, Wake, wait_for_next_tick};
 pub use stats::{HistogramSummary, LoopStats, LoopStatsSnapshot, StatsError};
 pub use stop::{

@@ -2,8 +2,9 @@
 //!
 //! Per tick, and nothing else: sleep until the absolute deadline, read the arm's state from its
 //! blackboard and validate it, take a command from the supervisor if one is queued, let the
-//! [`ArmStreamer`] decide the setpoint (it passes the arm's FCI check before it is emitted),
-//! write it to the setpoint blackboard, and hand a record to the supervisor. No allocation, no
+//! [`Pacer`] say how many setpoints the robot needs (its own clock sets the pace: it reports
+//! what it consumed), let the [`ArmStreamer`] make each (it passes the arm's FCI check before
+//! it is emitted), write them to the setpoint blackboard, and hand records to the supervisor. No allocation, no
 //! lock, no logging, no syscall but the sleep (blackboard reads and writes make none —
 //! iceoryx2.md addendum); `tests/zero_alloc.rs` counts.
 //!
@@ -13,7 +14,9 @@
 
 use std::sync::atomic::Ordering;
 
-use bilbo_control_core::{ArmStreamer, Clock, LoopStats, Mode, Schedule, Wake, wait_for_next_tick};
+use bilbo_control_core::{
+    ArmStreamer, Clock, LoopStats, Mode, Pacer, Pacing, Schedule, Wake, wait_for_next_tick,
+};
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
 
@@ -46,6 +49,9 @@ pub struct ArmLoop<'a, C: Clock, O: SetpointSink, I: StateSource> {
     plan: Option<PlanBuffer>,
     plan_id: u64,
     start_tick: u64,
+    /// This arm's stream clock: +1 per setpoint made (the streamer's tick).
+    stream_tick: u64,
+    pacer: Pacer,
     emitted: u64,
     history: (
         [Joints; SETPOINT_HISTORY],
@@ -90,6 +96,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             plan: None,
             plan_id: 0,
             start_tick: 0,
+            stream_tick: 0,
+            pacer: Pacer::new(Pacing::new(4, SETPOINT_HISTORY as u64)),
             emitted: 0,
             history: (
                 [[0.0; JOINTS]; SETPOINT_HISTORY],
@@ -103,6 +111,12 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         };
         me.publish_commanded();
         me
+    }
+
+    /// Paces the writes by `pacing` instead of the default lead of 4.
+    pub fn with_pacing(mut self, pacing: Pacing) -> Self {
+        self.pacer = Pacer::new(pacing);
+        self
     }
 
     fn mine(&self) -> &'a ArmShared {
@@ -155,6 +169,11 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             start_tick,
         }) = mine.commands.pop()
         {
+            // The shared start tick is on the daemon's grid; this thread's stream advances one
+            // tick per setpoint, at its robot's pace: the plan starts as many setpoints from
+            // now as the grid has ticks to go, so both arms start within a tick or two of
+            // each other whatever their clocks.
+            let start_tick = self.stream_tick + start_tick.saturating_sub(wake.tick).max(1);
             match self.streamer.begin(plan.as_slice(), start_tick) {
                 Ok(()) => {
                     if let Some(old) = self.plan.replace(plan) {
@@ -180,27 +199,52 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             }
         }
 
-        // 3. Catch up on lost periods. Every period this thread loses would delay the arm's
-        //    stream by one tick for good; instead the setpoints of the missed ticks are made
-        //    now, in order, each through the same FCI check — the arm rebuilds all but the
-        //    newest from the setpoint's history ([`SETPOINT_HISTORY`]) and consumes each at its
-        //    own tick, so it sees exactly the verified sequence, on its clock. Beyond the
-        //    history the stream is delayed by the rest (the arm's jitter buffer absorbs it).
+        // 3. The setpoints due: as many as the robot consumed since, so that its clock sets
+        //    the pace ([`Pacer`]); on the grid while it reports no consumption, with the
+        //    periods this thread lost made up. Each is made in order through the same FCI
+        //    check and written with the history of the ones before it: the arm rebuilds every
+        //    one it did not read, so it sees exactly the verified sequence.
         let stop = self.shared.stop_requested.load(Ordering::Relaxed);
-        let catch_up = wake.skipped.min(SETPOINT_HISTORY as u64 - 1);
-        for t in (wake.tick - catch_up)..=wake.tick {
-            let t_ns = wake
-                .deadline_ns
-                .saturating_sub((wake.tick - t) * self.schedule.period_ns());
-            let written = self.produce(t, t_ns, stop);
+        let consumed = fresh_state.map(|s| s.last_setpoint_seq);
+        let due = self
+            .pacer
+            .due(wake.tick, wake.skipped, self.emitted, consumed);
+        let lead = self.emitted.saturating_sub(self.pacer.consumed());
+        let mut made = 0;
+        while made < due.count {
+            self.stream_tick += 1;
+            // When it is due at the robot: after the ones written and not consumed yet.
+            let t_ns = wake.deadline_ns + (lead + made) * self.schedule.period_ns();
+            let written = self.produce(self.stream_tick, t_ns, stop);
+            made += 1;
+            let last = made == due.count || written.is_none();
             // A record per setpoint, so the recording holds every one the arm got.
-            if t == wake.tick || written.is_some() {
+            if last || written.is_some() {
                 let record = TickRecord {
-                    tick: t,
+                    tick: wake.tick,
                     deadline_ns: t_ns,
                     woke_ns: wake.woke_ns,
                     setpoint: written,
-                    arm_state: if t == wake.tick { fresh_state } else { None },
+                    arm_state: if last { fresh_state } else { None },
+                };
+                if mine.records.push(record).is_err() {
+                    mine.records_dropped.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            if written.is_none() {
+                // Nothing safe to send: the rest of this tick's would be the same.
+                break;
+            }
+        }
+        if due.count == 0 {
+            // The robot has all it needs: only the state is recorded.
+            if let Some(state) = fresh_state {
+                let record = TickRecord {
+                    tick: wake.tick,
+                    deadline_ns: wake.deadline_ns,
+                    woke_ns: wake.woke_ns,
+                    setpoint: None,
+                    arm_state: Some(state),
                 };
                 if mine.records.push(record).is_err() {
                     mine.records_dropped.fetch_add(1, Ordering::Relaxed);

@@ -7,7 +7,7 @@ use std::sync::atomic::Ordering;
 use std::thread::JoinHandle;
 
 use bilbo_config::JointLimits;
-use bilbo_control_core::{ArmStreamer, LoopStats, Schedule, StopSettings};
+use bilbo_control_core::{ArmStreamer, LoopStats, Pacing, Schedule, StopSettings};
 use bilbo_process::rt::{self, MonotonicClock, RtSettings};
 use bilbo_process::{create_node, monotonic_ns};
 use bilbo_shm_types::{Arm, RobotModelCode, ServiceNames};
@@ -45,6 +45,8 @@ pub struct ArmThreadConfig {
     pub deadline_budget_ns: u64,
     /// How long to wait for the arm's first state (ns).
     pub arm_wait_ns: u64,
+    /// How many setpoints per tick (the robot's consumption sets the pace).
+    pub pacing: Pacing,
 }
 
 /// Spawns the thread; it ends when [`Shared::exit`] is set, or with an error it could not
@@ -136,7 +138,8 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
     let clock = MonotonicClock;
     let schedule =
         Schedule::joining(c.epoch_ns, PERIOD_NS, monotonic_ns()).map_err(|e| e.to_string())?;
-    let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared);
+    let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared)
+        .with_pacing(c.pacing);
     arm_loop.run();
     drop(arm_loop);
     drop(node);

@@ -347,6 +347,10 @@ impl Daemon {
                 epoch_ns,
                 deadline_budget_ns: k.deadline_budget_us * 1_000,
                 arm_wait_ns: k.arm_wait_ms * 1_000_000,
+                pacing: bilbo_control_core::Pacing::new(
+                    k.setpoint_lead,
+                    bilbo_shm_types::setpoint::SETPOINT_HISTORY as u64,
+                ),
             };
             let handle = arm_thread::spawn(cfg, Arc::clone(&shared))
                 .map_err(err("cannot spawn an arm thread"))?;

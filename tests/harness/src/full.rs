@@ -24,7 +24,7 @@ use bilbo_shm_types::{
 
 use crate::Stack;
 use crate::events::{self, EventLog};
-use crate::stack::{RecordedSetpoint, read_arm_record};
+use crate::stack::{CommandedSetpoint, RecordedSetpoint, read_arm_record, read_commanded_record};
 
 /// The planner's and perception's heartbeat bound while an episode runs (ms).
 pub const PEER_BOUND_MS: u64 = 3000;
@@ -112,6 +112,8 @@ pub struct FullStack {
     /// Every arm process started: which arm, its stack index, its record file.
     arm_records: Vec<(Peer, usize, PathBuf)>,
     extra_control: Vec<String>,
+    extra_arm: [Vec<String>; 2],
+    common: Vec<String>,
 }
 
 impl std::fmt::Debug for FullStack {
@@ -128,6 +130,9 @@ pub struct Ended {
     /// Each arm process's `--record`, per arm (left, right), in start order; an arm process
     /// that was killed could not write one and is missing.
     pub records: [Vec<Vec<RecordedSetpoint>>; 2],
+    /// Each arm process's `--record-commanded` (what its robot was commanded, cycle by
+    /// cycle), per arm, in the same order as `records`.
+    pub commanded: [Vec<Vec<CommandedSetpoint>>; 2],
     /// Arm processes that were killed (no record).
     pub killed_arms: [usize; 2],
     /// Every recording in the recordings directory, read back, oldest episode first.
@@ -138,6 +143,21 @@ impl FullStack {
     /// Starts every process (with `control_args` added to the control's command line) and
     /// waits until both arms hold.
     pub fn start(control_args: &[&str]) -> FullStack {
+        FullStack::start_with_arms(control_args, [&[], &[]])
+    }
+
+    /// [`FullStack::start`] with `arm_args` (left, right) added to each arm's command line.
+    pub fn start_with_arms(control_args: &[&str], arm_args: [&[&str]; 2]) -> FullStack {
+        FullStack::start_configured(&[], control_args, arm_args)
+    }
+
+    /// [`FullStack::start_with_arms`] with `common` (e.g. `--set arms.left.robot=fr3`) added
+    /// to every process's command line, before its own arguments.
+    pub fn start_configured(
+        common: &[&str],
+        control_args: &[&str],
+        arm_args: [&[&str]; 2],
+    ) -> FullStack {
         let stack = Stack::new();
         let recordings = stack.path("recordings");
         let events = EventLog::new(&stack);
@@ -150,6 +170,8 @@ impl FullStack {
             pids: Vec::new(),
             arm_records: Vec::new(),
             extra_control: control_args.iter().map(|s| (*s).to_owned()).collect(),
+            extra_arm: arm_args.map(|a| a.iter().map(|s| (*s).to_owned()).collect()),
+            common: common.iter().map(|s| (*s).to_owned()).collect(),
         };
         for p in Peer::ALL {
             me.spawn(p);
@@ -172,19 +194,23 @@ impl FullStack {
                 let arm = if p == Peer::ArmLeft { "left" } else { "right" };
                 let n = self.arm_records.len();
                 let record = s.path(&format!("record_{arm}_{n}.csv"));
-                let i = s.spawn(
-                    "bilbo-arm",
-                    &[
-                        "--arm",
-                        arm,
-                        "--record",
-                        record.to_str().expect("a UTF-8 temp path"),
-                        "--lost-packet-limit",
-                        "500",
-                        "--jitter-depth",
-                        "50",
-                    ],
-                );
+                let commanded = s.path(&format!("commanded_{arm}_{n}.csv"));
+                let mut args: Vec<&str> = self.common.iter().map(String::as_str).collect();
+                args.extend([
+                    "--arm",
+                    arm,
+                    "--record",
+                    record.to_str().expect("a UTF-8 temp path"),
+                    "--record-commanded",
+                    commanded.to_str().expect("a UTF-8 temp path"),
+                    "--lost-packet-limit",
+                    "500",
+                    "--jitter-depth",
+                    "50",
+                ]);
+                let k = usize::from(p == Peer::ArmRight);
+                args.extend(self.extra_arm[k].iter().map(String::as_str));
+                let i = s.spawn("bilbo-arm", &args);
                 self.arm_records.push((p, i, record));
                 i
             }
@@ -195,16 +221,20 @@ impl FullStack {
                 let dir = format!("control.recording_dir={}", self.recordings.display());
                 let planner = format!("control.max_planner_age_ms={PEER_BOUND_MS}");
                 let perception = format!("control.max_perception_age_ms={PEER_BOUND_MS}");
-                let mut args = vec!["--set", &dir, "--set", &planner, "--set", &perception];
+                let mut args: Vec<&str> = self.common.iter().map(String::as_str).collect();
+                args.extend(["--set", &dir, "--set", &planner, "--set", &perception]);
                 args.extend(self.extra_control.iter().map(String::as_str));
                 s.spawn_control(&args)
             }
-            Peer::Planner => s.spawn("bilbo-planner", &[]),
-            Peer::Perception => s.spawn("bilbo-perception", &["--bag", BAG]),
-            Peer::Mocap => s.spawn(
-                "bilbo-sim-mocap",
-                &["--bag", BAG, "--state", "hard", "--seed", "1"],
-            ),
+            Peer::Planner | Peer::Perception | Peer::Mocap => {
+                let mut args: Vec<&str> = self.common.iter().map(String::as_str).collect();
+                args.extend(match p {
+                    Peer::Planner => &[][..],
+                    Peer::Perception => &["--bag", BAG][..],
+                    _ => &["--bag", BAG, "--state", "hard", "--seed", "1"][..],
+                });
+                s.spawn(p.binary(), &args)
+            }
         };
         self.pids.push(s.proc(i).pid());
         self.index.retain(|(q, _)| *q != p);
@@ -589,6 +619,7 @@ impl FullStack {
             );
         }
         let mut records = [Vec::new(), Vec::new()];
+        let mut commanded = [Vec::new(), Vec::new()];
         let mut killed_arms = [0, 0];
         for (p, _, path) in &self.arm_records {
             let k = usize::from(*p == Peer::ArmRight);
@@ -596,6 +627,12 @@ impl FullStack {
                 killed_arms[k] += 1;
             } else {
                 records[k].push(read_arm_record(path));
+                let name = path
+                    .file_name()
+                    .and_then(|n| n.to_str())
+                    .expect("a record file name")
+                    .replacen("record_", "commanded_", 1);
+                commanded[k].push(read_commanded_record(&path.with_file_name(name)));
             }
         }
         let recordings = self
@@ -614,6 +651,7 @@ impl FullStack {
         (
             Ended {
                 records,
+                commanded,
                 killed_arms,
                 recordings,
             },

@@ -14,6 +14,7 @@
 pub mod cli;
 pub mod events;
 pub mod faults;
+pub mod franka_sim;
 pub mod full;
 pub mod motion;
 pub mod safety;

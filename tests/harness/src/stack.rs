@@ -143,6 +143,39 @@ pub fn read_arm_record(path: &Path) -> Vec<RecordedSetpoint> {
         .collect()
 }
 
+/// One cycle's command as bilbo-arm recorded it (`--record-commanded`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandedSetpoint {
+    /// The setpoint's seq (the daemon's numbering).
+    pub seq: u64,
+    /// The arm's cycle.
+    pub tick: u64,
+    /// positions.
+    pub q: Joints,
+}
+
+/// Reads a `bilbo-arm --record-commanded` file.
+pub fn read_commanded_record(path: &Path) -> Vec<CommandedSetpoint> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("arm record {}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            assert_eq!(f.len(), 2 + JOINTS, "record line {line:?}");
+            let mut q = [0.0; JOINTS];
+            for j in 0..JOINTS {
+                q[j] = f[2 + j].parse().unwrap();
+            }
+            CommandedSetpoint {
+                seq: f[0].parse().unwrap(),
+                tick: f[1].parse().unwrap(),
+                q,
+            }
+        })
+        .collect()
+}
+
 type TrajectoryEnds = (
     TrajectoryService<ipc::Service>,
     Publisher<ipc::Service, [BimanualSample], TrajectoryHeader>,
@@ -239,7 +272,8 @@ impl Stack {
     /// Starts bilbo-control with supervision bounds for a noisy shared VM (arm-state age 1 s
     /// instead of 50 ms, arm divergence 1000 samples instead of 20: each period one arm thread
     /// loses delays that arm by one sample; the bound logic is tested with a simulated clock in
-    /// bilbo-control-core).
+    /// bilbo-control-core; a setpoint lead of 50, the same 50 ms of stall tolerance the arms'
+    /// 50-deep jitter buffer gives them, unless `extra` sets `control.setpoint_lead` itself).
     /// Episode recordings go to the scratch directory's `recordings/` (the embedded default,
     /// `bilbo-recordings`, is relative to the working directory: the crate's source tree under
     /// `cargo test`) unless `extra` sets `control.recording_dir` itself.
@@ -259,6 +293,12 @@ impl Stack {
             .any(|a| a.starts_with("control.recording_dir="))
         {
             args.extend(["--set", recordings.as_str()]);
+        }
+        if !extra
+            .iter()
+            .any(|a| a.starts_with("control.setpoint_lead="))
+        {
+            args.extend(["--set", "control.setpoint_lead=50"]);
         }
         args.extend_from_slice(extra);
         self.spawn("bilbo-control", &args)

@@ -8,20 +8,21 @@
 //! robot's packet). A limit violation stops the arm with the Franka error name, exactly as the
 //! controller would; the state reports it and bilbo-control stops the other arm.
 
-mod wire;
-
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::time::Duration;
 
-use bilbo_arm::{ArmDriver, JitterBuffer, SimConfig, SimDriver};
-use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits};
+use bilbo_arm::{
+    ArmDriver, IntakeSettings, IntakeStep, JitterBuffer, SetpointIntake, SimConfig, SimDriver,
+    StreamRecovery, wire,
+};
+use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
 use bilbo_control_core::{Schedule, wait_for_next_tick};
 use bilbo_process::rt::{self, MonotonicClock, RtSettings};
 use bilbo_process::{HeartbeatSender, StackArgs, Termination, create_node, monotonic_ns};
 use bilbo_shm_types::open;
-use bilbo_shm_types::setpoint::{BLACKBOARD_KEY, SETPOINT_HISTORY};
+use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
     Arm, ArmBackend, HealthStatus, JointSetpoint, ProcessKind, RobotModelCode, ServiceNames,
 };
@@ -60,7 +61,11 @@ struct Args {
     /// scheduling stalls exceed 20 ms (a shared VM): the rule itself is unchanged.
     #[arg(long, default_value_t = 20)]
     lost_packet_limit: u32,
-    /// Capacity of the `--record` buffer (setpoints).
+    /// Write every setpoint given to the driver — what the robot was commanded, cycle by cycle
+    /// (as CSV: seq,tick,q1..q7; `seq` in the daemon's numbering) — to this file at exit.
+    #[arg(long, value_name = "FILE")]
+    record_commanded: Option<std::path::PathBuf>,
+    /// Capacity of the `--record` and `--record-commanded` buffers (setpoints).
     #[arg(long, default_value_t = 600_000)]
     record_capacity: usize,
 }
@@ -76,9 +81,6 @@ fn main() -> ExitCode {
         }
     }
 }
-
-/// A setpoint stream without a new `seq` for this many ticks has lost its writer.
-const SETPOINT_SILENCE_TICKS: u64 = 100;
 
 /// What the heartbeat thread reports.
 #[derive(Debug, Default)]
@@ -119,21 +121,32 @@ fn run(args: &Args) -> Result<(), String> {
             let mut driver = SimDriver::new(&limits, arm_config.start_q, sim)
                 .map_err(|e| format!("{} arm (sim): {e}", arm.name()))?;
             let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Sim, &limits)?;
-            loop_.run(&mut driver, true, &termination, &health)
+            let period_ns = sim_period_ns(arm_config.sim_clock_rate);
+            loop_.run(&mut driver, Some(period_ns), &termination, &health)
         }
         ArmBackendKind::Franka => {
-            let fc = bilbo_arm::FrankaConfig::new(arm_config.address.clone(), arm_config.robot);
+            let mut fc = bilbo_arm::FrankaConfig::new(arm_config.address.clone(), arm_config.robot);
+            fc.realtime = match arm_config.realtime {
+                RealtimePolicy::Enforce => franka::RealtimeConfig::Enforce,
+                RealtimePolicy::Ignore => franka::RealtimeConfig::Ignore,
+            };
             let robot = bilbo_arm::FrankaRobot::connect(&fc).map_err(|e| {
                 format!("{} arm (franka at {}): {e}", arm.name(), arm_config.address)
             })?;
             let mut driver = robot.driver();
             let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Franka, &limits)?;
-            loop_.run(&mut driver, false, &termination, &health)
+            loop_.run(&mut driver, None, &termination, &health)
         }
     };
     termination.request();
     let _ = beat.join();
     result
+}
+
+/// The simulated robot's cycle at `rate` times the nominal 1 kHz (validated by the config to
+/// [0.5, 2]).
+fn sim_period_ns(rate: f64) -> u64 {
+    (1e6 / rate).round() as u64
 }
 
 fn spawn_heartbeat(
@@ -243,47 +256,9 @@ type SetpointEnds = (
     EntryHandle<ipc::Service, u32, JointSetpoint>,
 );
 
-/// What the setpoint intake remembers between ticks.
-#[derive(Debug, Default)]
-struct Intake {
-    last_in_seq: u64,
-    last_new_tick: u64,
-    prev_q: Option<bilbo_shm_types::Joints>,
-    rebuilt: u64,
-    bad: u64,
-    /// Counts the setpoint streams: +1 whenever a writer appears (connected, or numbering
-    /// from 1 again). See [`recoverable`].
-    generation: u64,
-    /// Added to every `seq` before the driver sees it, so that its sequence goes on increasing
-    /// across streams: a restarted daemon numbers from 1 again, and the driver takes only a
-    /// `seq` newer than every one it consumed (a repeat is a lost packet), so without it the
-    /// new stream would be dropped until it passed the old one's count.
-    seq_base: u64,
-    /// The last `seq` handed to the driver (with its base).
-    driver_seq: u64,
-    /// The `seq` the blackboard held when this process (re)connected to it (None: not read
-    /// yet); the stream begins with the first one after it.
-    at_connect: Option<u64>,
-}
-
-impl Intake {
-    /// A new writer's stream begins.
-    fn new_stream(&mut self) {
-        self.generation += 1;
-        self.seq_base = self.driver_seq;
-    }
-}
-
-/// Whether an arm in error may be recovered for a new setpoint stream (one that appeared after
-/// the last setpoint the arm executed): only when the error came from losing the old stream —
-/// the last command before the fault was the controller's own extrapolation of a missing packet
-/// (`lost_in_row` > 0: the writer died or froze), never a setpoint the arm was sent. FCI's `automaticErrorRecovery` leaves the arm idle where it was
-/// last commanded, and it then takes a motion only if its first setpoint is exactly there (the
-/// start-pose check), which a restarted daemon's hold is (it starts from the arm's reported
-/// `q_d`) and a resumed, frozen daemon's stream is not — unless it was holding still.
-fn recoverable(state: &bilbo_arm::ArmState) -> bool {
-    state.mode == bilbo_arm::ArmMode::Error && state.lost_in_row > 0
-}
+/// One setpoint given to the driver: its seq (in the daemon's numbering), the arm's cycle,
+/// the position.
+type Commanded = (u64, u64, bilbo_shm_types::Joints);
 
 /// The arm's ports and buffers.
 struct ArmProcess<'a> {
@@ -299,6 +274,8 @@ struct ArmProcess<'a> {
     jitter: JitterBuffer,
     rt_priority: i32,
     record: Option<(std::path::PathBuf, Vec<JointSetpoint>)>,
+    /// `--record-commanded`: every setpoint given to the driver.
+    commanded: Option<(std::path::PathBuf, Vec<Commanded>)>,
     _limits: &'a JointLimits,
 }
 
@@ -336,37 +313,99 @@ impl<'a> ArmProcess<'a> {
                 .record
                 .clone()
                 .map(|p| (p, Vec::with_capacity(args.record_capacity))),
+            commanded: args
+                .record_commanded
+                .clone()
+                .map(|p| (p, Vec::with_capacity(args.record_capacity))),
             _limits: limits,
         })
     }
 
     /// Opens the setpoint blackboard once bilbo-control has created it.
-    fn connect_setpoints(&mut self) {
+    fn connect_setpoints(&mut self) -> bool {
         if self.setpoint_in.is_some() {
-            return;
+            return true;
         }
         let Ok(board) = open::open_setpoint_blackboard(&self.node, self.names, self.arm) else {
-            return;
+            return false;
         };
         let Ok(reader) = board.reader_builder().create() else {
-            return;
+            return false;
         };
         let Ok(entry) = reader.entry::<JointSetpoint>(&BLACKBOARD_KEY) else {
-            return;
+            return false;
         };
         self.jitter.reset();
         self.setpoint_in = Some((board, reader, entry));
+        true
     }
 
-    /// Clears an error the lost stream caused, for the new stream (see [`recoverable`]).
+    /// Reads the newest setpoint through the intake (connecting first if need be) and stores
+    /// everything it hands on, in order, in the jitter buffer (and the record).
+    fn intake(&mut self, tick: u64, intake: &mut SetpointIntake) {
+        if !intake.is_connected() {
+            if !tick.is_multiple_of(10) || !self.connect_setpoints() {
+                return;
+            }
+            intake.connected(tick);
+        }
+        let Some((_, _, entry)) = &self.setpoint_in else {
+            return;
+        };
+        let sp = *entry.get();
+        let jitter = &mut self.jitter;
+        let record = &mut self.record;
+        let step = intake.read(tick, &sp, |h| {
+            if h.starts_stream {
+                // Whatever waits of the old stream (a restarted writer's) is void.
+                jitter.reset();
+            }
+            if let Some((_, buf)) = record
+                && buf.len() < buf.capacity()
+            {
+                buf.push(*h.received);
+            }
+            let _ = jitter.push(h.for_driver);
+        });
+        match step {
+            IntakeStep::Connected => {
+                tracing::info!("{} arm: setpoint stream connected", self.arm.name());
+            }
+            IntakeStep::NewWriter => {
+                tracing::info!(
+                    "{} arm: a new setpoint stream (its writer restarted)",
+                    self.arm.name()
+                );
+            }
+            IntakeStep::Invalid => {
+                let bad = intake.counters().invalid;
+                if bad == 1 || bad.is_multiple_of(1000) {
+                    tracing::warn!("{} arm: {bad} invalid setpoint(s) ignored", self.arm.name());
+                }
+            }
+            IntakeStep::LetGo { was_streaming } => {
+                // The writer is gone or frozen: let go of its service so a restarted daemon
+                // can create a fresh one; reconnect when it exists again.
+                if was_streaming {
+                    tracing::warn!(
+                        "{} arm: the setpoint stream went silent; reconnecting",
+                        self.arm.name()
+                    );
+                }
+                self.setpoint_in = None;
+                self.jitter.reset();
+            }
+            IntakeStep::Nothing | IntakeStep::Taken(_) => {}
+        }
+    }
+
+    /// Recovers the arm for a new stream when the lost one stopped it (see
+    /// [`bilbo_arm::recovery`]).
     fn recover_for_new_stream<D: ArmDriver>(
         &self,
         driver: &mut D,
         state: &bilbo_arm::ArmState,
     ) -> Result<(), String> {
-        if !recoverable(state) {
-            return Ok(());
-        }
         driver
             .recover()
             .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
@@ -382,116 +421,37 @@ impl<'a> ArmProcess<'a> {
         Ok(())
     }
 
-    /// The writer is gone or frozen: let go of its service so a restarted daemon can create a
-    /// fresh one; reconnect when it exists again (a frozen one's is found again at once, and
-    /// let go again while it stays silent).
-    fn let_go(&mut self, st: &mut Intake) {
-        if st.last_in_seq > 0 {
-            tracing::warn!(
-                "{} arm: the setpoint stream went silent; reconnecting",
-                self.arm.name()
-            );
-        }
-        self.setpoint_in = None;
-        st.last_in_seq = 0;
-        st.prev_q = None;
-        self.jitter.reset();
-    }
-
-    /// Reads the newest setpoint: connects to the stream, notices a restarted or vanished
-    /// writer, rebuilds what this process missed from the setpoint's history, re-pins the
-    /// jitter buffer while holding, and stores everything new in order.
-    fn intake(&mut self, tick: u64, st: &mut Intake) {
-        if self.setpoint_in.is_none() && tick.is_multiple_of(10) {
-            self.connect_setpoints();
-            st.last_new_tick = tick;
-            st.at_connect = None;
-        }
-        let Some((_, _, entry)) = &self.setpoint_in else {
-            return;
-        };
-        let sp = *entry.get();
-        if st.last_in_seq == 0 {
-            // Just connected: what the blackboard holds now is the last thing its writer wrote,
-            // perhaps long ago (a frozen daemon's blackboard lives on); only a write after it
-            // shows a writer that is alive, and begins its stream.
-            match st.at_connect {
-                None => {
-                    st.at_connect = Some(sp.seq);
-                    return;
-                }
-                Some(seq) if seq == sp.seq => {
-                    if tick.saturating_sub(st.last_new_tick) > SETPOINT_SILENCE_TICKS {
-                        self.let_go(st);
-                    }
-                    return;
-                }
-                Some(_) => {
-                    tracing::info!("{} arm: setpoint stream connected", self.arm.name());
-                    st.new_stream();
-                }
+    /// One robot cycle's command: the setpoint due at `tick` from the jitter buffer (or
+    /// nothing: the robot extrapolates and counts a lost packet).
+    fn command<D: ArmDriver>(
+        &mut self,
+        driver: &mut D,
+        tick: u64,
+        mode: bilbo_arm::ArmMode,
+        intake: &SetpointIntake,
+        recovery: &mut StreamRecovery,
+    ) -> Result<(), String> {
+        let due = self.jitter.pop_for_tick(tick);
+        if let Some(sp) = &due {
+            recovery.executed(intake.generation(), mode);
+            if let Some((_, buf)) = &mut self.commanded
+                && buf.len() < buf.capacity()
+            {
+                buf.push((intake.stream_seq(sp.seq), tick, sp.q));
             }
         }
-        if sp.seq < st.last_in_seq {
-            // A new writer (the daemon restarted): a new stream.
-            st.last_in_seq = 0;
-            st.prev_q = None;
-            st.new_stream();
-            self.jitter.reset();
-        }
-        if sp.seq != st.last_in_seq {
-            st.last_new_tick = tick;
-        } else if tick.saturating_sub(st.last_new_tick) > SETPOINT_SILENCE_TICKS {
-            self.let_go(st);
-            return;
-        }
-        if sp.validate().is_err() {
-            st.bad += 1;
-            if st.bad == 1 || st.bad.is_multiple_of(1000) {
-                tracing::warn!(
-                    "{} arm: {} invalid setpoint(s) ignored",
-                    self.arm.name(),
-                    st.bad
-                );
-            }
-            return;
-        }
-        if sp.is_unset() || sp.seq <= st.last_in_seq {
-            return;
-        }
-        // Rebuild the updates this read missed from the setpoint's history, oldest first.
-        let missed = (sp.seq - st.last_in_seq - 1) as usize;
-        if st.last_in_seq > 0 && missed > 0 {
-            st.rebuilt += missed.min(SETPOINT_HISTORY) as u64;
-            for back in (1..=missed.min(SETPOINT_HISTORY)).rev() {
-                if let Some(earlier) = wire::earlier(&sp, back, st.prev_q) {
-                    self.accept(earlier, st);
-                    st.prev_q = Some(earlier.q);
-                }
-            }
-        }
-        st.last_in_seq = sp.seq;
-        st.prev_q = Some(sp.q);
-        self.accept(sp, st);
+        driver
+            .command(due.as_ref())
+            .map_err(|e| format!("{} arm: {e}", self.arm.name()))
     }
 
-    /// One setpoint into the jitter buffer (and the record).
-    fn accept(&mut self, sp: JointSetpoint, st: &mut Intake) {
-        if let Some((_, buf)) = &mut self.record
-            && buf.len() < buf.capacity()
-        {
-            buf.push(sp);
-        }
-        let mut for_driver = wire::setpoint(&sp);
-        for_driver.seq += st.seq_base;
-        st.driver_seq = for_driver.seq;
-        let _ = self.jitter.push(for_driver);
-    }
-
+    /// The loop: `Some(period)` paces it here on an absolute-deadline clock of that period
+    /// (the simulated robot's own clock); `None` leaves the pace to the driver (a real robot's
+    /// `read_state` blocks on its next state packet).
     fn run<D: ArmDriver>(
         mut self,
         driver: &mut D,
-        paced_here: bool,
+        period_here: Option<u64>,
         termination: &Termination,
         health: &Health,
     ) -> Result<(), String> {
@@ -504,16 +464,18 @@ impl<'a> ArmProcess<'a> {
             tracing::warn!("{} arm: {w}", self.arm.name());
         }
         let clock = MonotonicClock;
-        let mut schedule = Schedule::new(monotonic_ns(), 1_000_000).map_err(|e| e.to_string())?;
+        let mut schedule = Schedule::new(monotonic_ns(), period_here.unwrap_or(1_000_000))
+            .map_err(|e| e.to_string())?;
         let mut seq = 0u64;
         let mut tick = 0u64;
-        let mut intake = Intake::default();
+        let mut intake = SetpointIntake::new(IntakeSettings::default());
+        let mut recovery = StreamRecovery::new();
         let mut faulted = false;
-        // The stream generation of the last setpoint handed to the arm while not in error.
-        let mut executed_generation = 0u64;
+        // The robot's clock (ms) at the last state, for a driver that paces the loop.
+        let mut robot_ms: Option<u64> = None;
         health.state.store(1, Ordering::Relaxed);
         while termination.requested().is_none() {
-            if paced_here {
+            let state = if period_here.is_some() {
                 let wake = wait_for_next_tick(&clock, &mut schedule);
                 // First what arrived (with the history of what this process missed while it
                 // was not running), then the robot cycles it owes.
@@ -526,39 +488,45 @@ impl<'a> ArmProcess<'a> {
                     let state = driver
                         .read_state()
                         .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
-                    let due = self.jitter.pop_for_tick(skipped);
-                    if due.is_some() && state.mode != bilbo_arm::ArmMode::Error {
-                        executed_generation = intake.generation;
-                    }
-                    driver
-                        .command(due.as_ref())
-                        .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                    self.command(driver, skipped, state.mode, &intake, &mut recovery)?;
                 }
                 tick = wake.tick;
+                driver
+                    .read_state()
+                    .map_err(|e| format!("{} arm: {e}", self.arm.name()))?
             } else {
-                tick += 1;
+                // The robot's state opens the cycle (it blocks until the robot's packet); then
+                // what arrived. The cycle count follows the robot's clock: cycles this process
+                // was too late for passed without a command (the robot extrapolated them), so
+                // their setpoints are passed over rather than sent late, a step backwards.
+                let state = driver
+                    .read_state()
+                    .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                tick += match robot_ms {
+                    Some(last) if state.tick > last => state.tick - last,
+                    _ => 1,
+                };
+                robot_ms = Some(state.tick);
                 self.intake(tick, &mut intake);
-            }
-            let state = driver
-                .read_state()
-                .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
-            if intake.generation > executed_generation && recoverable(&state) {
+                state
+            };
+            if recovery.recover_now(intake.generation(), &state) {
                 // Takes effect from this cycle's command on (the state below is the one the
                 // cycle opened with; the next shows the arm idle).
                 self.recover_for_new_stream(driver, &state)?;
-                executed_generation = intake.generation;
             }
             seq += 1;
             let now = monotonic_ns();
             let mut out = wire::arm_state(&state, self.arm, self.model, self.backend, seq, now);
-            // In the current stream's numbering (0: none of it consumed yet).
-            out.last_setpoint_seq = out.last_setpoint_seq.saturating_sub(intake.seq_base);
+            // In the current stream's numbering (0: none of it consumed yet): the daemon paces
+            // its writes by it.
+            out.last_setpoint_seq = intake.stream_seq(out.last_setpoint_seq);
             self.state_out.update_with_copy(out);
             if state.errors.any() && !faulted {
                 faulted = true;
                 tracing::error!(
-                    "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, {} \
-                     rebuilt",
+                    "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, intake \
+                     {:?}",
                     self.arm.name(),
                     state.errors.names().collect::<Vec<_>>().join(", "),
                     state
@@ -568,7 +536,7 @@ impl<'a> ArmProcess<'a> {
                         .map(|v| v.to_string()),
                     self.jitter.stats(),
                     self.jitter.fill(),
-                    intake.rebuilt
+                    intake.counters()
                 );
             }
             faulted &= state.errors.any();
@@ -576,28 +544,38 @@ impl<'a> ArmProcess<'a> {
                 .state
                 .store(if state.errors.any() { 2 } else { 1 }, Ordering::Relaxed);
             health.ticks.fetch_add(1, Ordering::Relaxed);
-
-            let due = self.jitter.pop_for_tick(tick);
-            if due.is_some() && state.mode != bilbo_arm::ArmMode::Error {
-                executed_generation = intake.generation;
-            }
-            driver
-                .command(due.as_ref())
-                .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+            self.command(driver, tick, state.mode, &intake, &mut recovery)?;
         }
         tracing::info!(
-            "{} arm: terminating ({} missed setpoint(s) rebuilt from the history, {} invalid \
-             setpoint(s); jitter buffer {:?})",
+            "{} arm: terminating (intake {:?}; jitter buffer {:?})",
             self.arm.name(),
-            intake.rebuilt,
-            intake.bad,
+            intake.counters(),
             self.jitter.stats()
         );
         if let Some((path, buf)) = &self.record {
             write_record(path, buf).map_err(|e| format!("--record {}: {e}", path.display()))?;
         }
+        if let Some((path, buf)) = &self.commanded {
+            write_commanded(path, buf)
+                .map_err(|e| format!("--record-commanded {}: {e}", path.display()))?;
+        }
         Ok(())
     }
+}
+
+/// Writes the `--record-commanded` CSV: what the driver was given, cycle by cycle.
+fn write_commanded(path: &std::path::Path, commanded: &[Commanded]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "seq,tick,q1,q2,q3,q4,q5,q6,q7")?;
+    for (seq, tick, q) in commanded {
+        write!(out, "{seq},{tick}")?;
+        for v in q {
+            write!(out, ",{v:?}")?;
+        }
+        writeln!(out)?;
+    }
+    out.flush()
 }
 
 fn write_record(path: &std::path::Path, setpoints: &[JointSetpoint]) -> std::io::Result<()> {

@@ -1,7 +1,9 @@
-//! The arm's state and setpoints on the wire.
+//! The arm's state and setpoints on the wire (bilbo-shm-types), and back.
 
-use bilbo_arm::{ArmMode, ArmState, Setpoint};
 use bilbo_shm_types as wire;
+
+use crate::setpoint::Setpoint;
+use crate::state::{ArmMode, ArmState};
 
 /// The driver's state as the wire's [`wire::ArmState`], sequence `seq`, measured at `t_ns`.
 pub fn arm_state(
