@@ -6,9 +6,9 @@ use crate::schema::BilboConfig;
 pub const MIN_SIM_CLOCK_RATE: f64 = 0.5;
 /// Fastest simulated robot clock, relative to nominal.
 pub const MAX_SIM_CLOCK_RATE: f64 = 2.0;
-/// Longest lead of the setpoint stream over a robot's consumption: what the arm's jitter
-/// buffer (256 setpoints) holds with room to spare.
-pub const MAX_SETPOINT_LEAD: u64 = 200;
+/// Longest lead of the setpoint stream over a robot's consumption: the daemon writes at most
+/// `2 × lead + 8` ahead, which the arm's jitter buffer (256 setpoints) must hold.
+pub const MAX_SETPOINT_LEAD: u64 = 100;
 
 /// A rejected key.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,7 +76,7 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
     check(
         (2..=MAX_SETPOINT_LEAD).contains(&k.setpoint_lead),
         "control.setpoint_lead",
-        "2..=200 setpoints (ms at the robot's rate)",
+        "2..=100 setpoints (ms at the robot's rate)",
     )?;
     check(
         k.max_planner_age_ms > 0,

@@ -14,9 +14,11 @@
 //! - **Rebasing.** A restarted daemon numbers from 1 again; the driver takes only a `seq` newer
 //!   than every one it consumed. Every `seq` handed on therefore gets a base added (the last
 //!   one handed on when the new stream began), so the driver's sequence keeps increasing.
-//! - **Silence.** No new `seq` for [`IntakeSettings::silence_ticks`] arm ticks: the writer is
-//!   gone or frozen; the caller lets go of the service (so a restarted daemon can create a
-//!   fresh one) and reconnects.
+//! - **Silence.** No new `seq` for [`IntakeSettings::silence_ticks`] arm ticks while nothing
+//!   waits to be consumed: the writer is gone or frozen; the caller lets go of the service (so
+//!   a restarted daemon can create a fresh one) and reconnects. A writer that paces its writes
+//!   by the robot's consumption pauses, rightly, while the arm still holds more than it needs;
+//!   that is not silence.
 //! - **Bad input.** A setpoint that fails validation is counted and ignored, never executed.
 //!
 //! Pure: no IPC, no clock. Time is the arm's tick count, passed in; nothing allocates.
@@ -180,16 +182,22 @@ impl SetpointIntake {
         IntakeStep::LetGo { was_streaming }
     }
 
-    /// Takes what the blackboard holds at arm tick `tick`. Every setpoint to hand on goes to
-    /// `hand_on`, in order.
+    /// Takes what the blackboard holds at arm tick `tick`, with `waiting` setpoints of the
+    /// stream still waiting to be consumed (in the jitter buffer). Every setpoint to hand on
+    /// goes to `hand_on`, in order.
     pub fn read(
         &mut self,
         tick: u64,
         sp: &JointSetpoint,
+        waiting: usize,
         mut hand_on: impl FnMut(HandedOn<'_>),
     ) -> IntakeStep {
         if !self.connected {
             return IntakeStep::Nothing;
+        }
+        if waiting > 0 && self.last_in_seq > 0 {
+            // The stream is still being consumed: silence counts from when it runs dry.
+            self.last_new_tick = tick;
         }
         let mut began = None;
         if self.last_in_seq == 0 {
@@ -313,7 +321,22 @@ mod tests {
         sp: &JointSetpoint,
         got: &mut Vec<(u64, u64)>,
     ) -> IntakeStep {
-        intake.read(tick, sp, |h| got.push((h.received.seq, h.for_driver.seq)))
+        intake.read(tick, sp, 0, |h| {
+            got.push((h.received.seq, h.for_driver.seq))
+        })
+    }
+
+    /// An intake whose stream runs: connected, the stale value and one live setpoint read.
+    fn streaming() -> (SetpointIntake, Writer, Vec<(u64, u64)>, JointSetpoint) {
+        let mut intake = SetpointIntake::new(IntakeSettings::default());
+        let mut w = Writer::new();
+        let mut got = Vec::new();
+        intake.connected(0);
+        let s1 = w.next();
+        read_all(&mut intake, 0, &s1, &mut got);
+        let s2 = w.next();
+        read_all(&mut intake, 1, &s2, &mut got);
+        (intake, w, got, s2)
     }
 
     #[test]
@@ -376,22 +399,42 @@ mod tests {
     }
 
     #[test]
+    fn a_writer_pausing_while_setpoints_still_wait_is_not_silent() {
+        let (mut intake, _, mut got, s2) = streaming();
+        let settings = IntakeSettings::default();
+        // The writer waits for the robot to consume what it has (a paced writer with the
+        // arm's buffer over its lead): twice the silence bound without a new seq.
+        for t in 2..(2 + 2 * settings.silence_ticks) {
+            let step = intake.read(t, &s2, 30, |h| got.push((h.received.seq, h.for_driver.seq)));
+            assert_eq!(step, IntakeStep::Nothing, "tick {t}");
+        }
+        // Then the buffer runs dry and the writer stays silent: let go after the bound.
+        let dry = 2 + 2 * settings.silence_ticks;
+        for t in dry..(dry + settings.silence_ticks) {
+            assert_eq!(
+                intake.read(t, &s2, 0, |_| {}),
+                IntakeStep::Nothing,
+                "tick {t}"
+            );
+        }
+        assert!(matches!(
+            intake.read(dry + settings.silence_ticks, &s2, 0, |_| {}),
+            IntakeStep::LetGo {
+                was_streaming: true
+            }
+        ));
+    }
+
+    #[test]
     fn skipped_updates_are_rebuilt_in_order_from_the_history() {
-        let mut intake = SetpointIntake::new(IntakeSettings::default());
-        let mut w = Writer::new();
-        let mut got = Vec::new();
-        intake.connected(0);
-        let s1 = w.next();
-        read_all(&mut intake, 0, &s1, &mut got);
-        let s2 = w.next();
-        read_all(&mut intake, 1, &s2, &mut got);
+        let (mut intake, mut w, _, s2) = streaming();
         // Five updates in one tick (a burst of the writer's catch-up, or a late read).
         let mut last = s2;
         for _ in 0..5 {
             last = w.next();
         }
         let mut rebuilt = Vec::new();
-        let step = intake.read(2, &last, |h| {
+        let step = intake.read(2, &last, 0, |h| {
             rebuilt.push((h.received.seq, h.for_driver.seq, h.received.q));
         });
         assert_eq!(step, IntakeStep::Taken(5));
@@ -405,14 +448,7 @@ mod tests {
 
     #[test]
     fn a_gap_beyond_the_history_is_counted_as_lost() {
-        let mut intake = SetpointIntake::new(IntakeSettings::default());
-        let mut w = Writer::new();
-        let mut got = Vec::new();
-        intake.connected(0);
-        let s1 = w.next();
-        read_all(&mut intake, 0, &s1, &mut got);
-        let s2 = w.next();
-        read_all(&mut intake, 1, &s2, &mut got);
+        let (mut intake, mut w, mut got, s2) = streaming();
         let mut last = s2;
         for _ in 0..(SETPOINT_HISTORY + 11) {
             last = w.next();

@@ -39,18 +39,23 @@ pub struct Pacing {
     /// and starts a stream only on a new write, so a pacer that kept waiting for consumption
     /// would starve it into Franka's 20-lost-packets rule.
     pub stall_ticks: u64,
+    /// The most setpoints written beyond the arm's consumption while on the grid.
+    pub max_ahead: u64,
 }
 
 impl Pacing {
     /// A lead of `lead` setpoints (the daemon's default, 4: the arm's jitter depth of 2, one
     /// cycle between the arm publishing its state and consuming, and one of the daemon's
     /// phase), up to `history` per tick (what one setpoint repeats of the ones before it),
-    /// and a fall back to the grid after twice the lead without consumption.
+    /// a fall back to the grid after twice the lead without consumption, and on the grid at
+    /// most `2 × lead + 8` ahead of the consumption (below the arm's jitter buffer of 256 for
+    /// a lead up to 100).
     pub const fn new(lead: u64, history: u64) -> Pacing {
         Pacing {
             lead,
             max_per_tick: history,
             stall_ticks: 2 * lead,
+            max_ahead: 2 * lead + 8,
         }
     }
 }
@@ -61,6 +66,7 @@ pub struct Pacer {
     pacing: Pacing,
     last_consumed: u64,
     last_advance_tick: Option<u64>,
+    last_keepalive: Option<u64>,
     paced_ticks: u64,
     grid_ticks: u64,
 }
@@ -81,6 +87,7 @@ impl Pacer {
             pacing,
             last_consumed: 0,
             last_advance_tick: None,
+            last_keepalive: None,
             paced_ticks: 0,
             grid_ticks: 0,
         }
@@ -128,8 +135,29 @@ impl Pacer {
             };
         }
         self.grid_ticks += 1;
+        // On the grid, but never more than `max_ahead` beyond what the arm consumed: an arm
+        // that stalls (a motion start on a real robot blocks its loop for a command exchange;
+        // a process descheduled) would otherwise be buried under setpoints its buffer cannot
+        // hold, and the ones it drops become holes in its stream later. Beyond the bound one
+        // setpoint every `stall_ticks` keeps the stream alive for an arm that needs a new
+        // write to (re)connect.
+        let ahead = written.saturating_sub(self.last_consumed);
+        let room = self.pacing.max_ahead.saturating_sub(ahead);
+        let count = if room > 0 {
+            (1 + skipped).min(room)
+        } else if self
+            .last_keepalive
+            .is_none_or(|t| tick.saturating_sub(t) >= self.pacing.stall_ticks)
+        {
+            1
+        } else {
+            0
+        };
+        if room == 0 && count > 0 {
+            self.last_keepalive = Some(tick);
+        }
         Due {
-            count: (1 + skipped).min(self.pacing.max_per_tick),
+            count: count.min(self.pacing.max_per_tick),
             paced: false,
         }
     }
@@ -237,11 +265,34 @@ mod tests {
         assert_eq!(pacer.due(1, 0, 1, Some(0)).count, 1);
         let d = pacer.due(5, 3, 2, None);
         assert_eq!((d.count, d.paced), (4, false));
+        // At most 2 × 4 + 8 = 16 ahead of the (absent) consumption.
+        assert_eq!(pacer.due(6, 40, 6, None).count, 10, "bounded by max_ahead");
+        let wide = Pacing {
+            max_ahead: 1000,
+            ..PACING
+        };
         assert_eq!(
-            pacer.due(6, 40, 6, None).count,
+            Pacer::new(wide).due(6, 40, 6, None).count,
             32,
             "bounded by the history"
         );
+    }
+
+    #[test]
+    fn an_arm_that_stalls_is_not_buried_but_kept_alive_one_setpoint_per_stall_bound() {
+        let mut pacer = Pacer::new(PACING);
+        let mut written = 0;
+        let mut per_tick = Vec::new();
+        for t in 0..100 {
+            let d = pacer.due(t, 0, written, Some(0));
+            written += d.count;
+            per_tick.push(d.count);
+        }
+        assert_eq!(per_tick[..16], [1; 16], "the grid up to max_ahead");
+        // Then one every stall_ticks (8).
+        let keepalives: Vec<usize> = (16..100).filter(|&t| per_tick[t] == 1).collect();
+        assert_eq!(keepalives[..3], [16, 24, 32]);
+        assert_eq!(written, 16 + keepalives.len() as u64);
     }
 
     #[test]

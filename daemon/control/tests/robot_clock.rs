@@ -7,6 +7,8 @@
 //! without a command (once streaming), and the simulated controller's FCI checks never trip.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -18,7 +20,7 @@ use bilbo_control::handoff::{PlanBuffer, RtCommand, Shared};
 use bilbo_control_core::{
     ArmStreamer, Clock, LoopStats, Schedule, SimClock, StopDynamics, StopSettings,
 };
-use bilbo_shm_types::{Arm, ArmBackend, JOINTS, JointSetpoint, Joints, RobotModelCode};
+use bilbo_shm_types::{Arm, ArmBackend, JointSetpoint, Joints, RobotModelCode};
 
 const START: Joints = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 const PERIOD_NS: u64 = 1_000_000;
@@ -138,8 +140,9 @@ impl<'a> Robot<'a> {
 
     fn cycle(&mut self) {
         let sp = self.boards.borrow().setpoint;
+        let waiting = self.jitter.fill();
         let jitter = &mut self.jitter;
-        let _ = self.intake.read(self.tick, &sp, |h| {
+        let _ = self.intake.read(self.tick, &sp, waiting, |h| {
             if h.starts_stream {
                 jitter.reset();
             }
@@ -168,23 +171,6 @@ impl<'a> Robot<'a> {
         self.jitter.reset();
         self.intake.connected(self.tick);
     }
-}
-
-/// A quintic rest-to-rest move of `n` samples, `amp` rad on every joint, then 3 at rest.
-fn plan(n: usize, amp: f64) -> Vec<Joints> {
-    let mut out = Vec::new();
-    for k in 0..=n {
-        let s = k as f64 / n as f64;
-        let b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-        let mut q = START;
-        for j in 0..JOINTS {
-            q[j] += amp * b;
-        }
-        out.push(q);
-    }
-    let last = *out.last().unwrap();
-    out.extend([last; 3]);
-    out
 }
 
 /// What a run showed.
@@ -230,7 +216,7 @@ fn run(
         Source(Rc::clone(&boards)),
         &shared,
     );
-    let samples = plan(1500, 0.4);
+    let samples = common::quintic_plan(START, 1500, 0.4);
     let plan_len = samples.len();
     let mut buffer = PlanBuffer::with_capacity(plan_len);
     buffer.fill(samples.iter().copied()).unwrap();
@@ -285,6 +271,15 @@ fn run(
     }
 }
 
+/// The plan's samples the robot was commanded, in order.
+fn plan_samples(o: &Outcome) -> Vec<u32> {
+    o.commands
+        .iter()
+        .filter(|c| c.0 == 7)
+        .map(|c| c.1)
+        .collect()
+}
+
 /// Every verified setpoint once, in order, each robot cycle one, and the plan complete.
 fn assert_every_setpoint_once_in_order(o: &Outcome, what: &str) {
     assert_eq!(
@@ -297,12 +292,7 @@ fn assert_every_setpoint_once_in_order(o: &Outcome, what: &str) {
         gaps.is_empty(),
         "{what}: dropped, repeated or skipped: {gaps:?}"
     );
-    let samples: Vec<u32> = o
-        .commands
-        .iter()
-        .filter(|c| c.0 == 7)
-        .map(|c| c.1)
-        .collect();
+    let samples = plan_samples(o);
     let expected: Vec<u32> = (0..o.plan_len as u32).collect();
     assert_eq!(samples, expected, "{what}: the plan's samples at the robot");
 }
@@ -373,29 +363,23 @@ fn an_arm_that_reconnects_while_holding_gets_the_plan_complete() {
     assert_eq!(o.errors, 0);
     // The reconnects cost a few hold cycles (extrapolated by the controller, far below its
     // 20-packet rule), never a plan sample.
-    let samples: Vec<u32> = o
-        .commands
-        .iter()
-        .filter(|c| c.0 == 7)
-        .map(|c| c.1)
-        .collect();
+    let samples = plan_samples(&o);
     assert_eq!(samples, (0..o.plan_len as u32).collect::<Vec<_>>());
 }
 
 #[test]
-fn a_daemon_stall_beyond_the_lead_starves_the_robot_and_the_stream_recovers() {
-    // 12 ms late mid-motion: the robot runs out of setpoints (it extrapolates those cycles, as
-    // FCI does) and the jitter buffer passes over the ones that arrive after their cycle; the
-    // check is that this is counted and the stream then runs on in order, not that it cannot
-    // happen.
+fn a_daemon_stall_beyond_the_lead_starves_the_robot_and_its_controller_stops_it() {
+    // 12 ms late mid-motion: the robot runs out of setpoints and extrapolates those cycles, as
+    // FCI does; the jitter buffer passes over the setpoints that arrive after their cycle, and
+    // the next one it sends is a step from the extrapolation that the simulated controller's
+    // checks refuse — a reflex, which the daemon's supervisor turns into a stop of both arms.
+    // Not avoidable once the robot has extrapolated; the check is that it is neither hidden nor
+    // made worse: nothing is sent twice or out of order.
     let o = run(Box::new(|_| 1.0), 1, 2000, &[(2_500, 12)], &[]);
     assert!(o.uncommanded > 0, "the stall starved the robot");
-    let samples: Vec<u32> = o
-        .commands
-        .iter()
-        .filter(|c| c.0 == 7)
-        .map(|c| c.1)
-        .collect();
-    assert!(samples.windows(2).all(|w| w[1] > w[0]), "in order");
-    assert_eq!(samples.last().copied(), Some(o.plan_len as u32 - 1));
+    assert!(o.errors > 0, "the simulated controller stopped the arm");
+    assert!(
+        o.seqs.windows(2).all(|w| w[1] > w[0]),
+        "in order, none repeated"
+    );
 }

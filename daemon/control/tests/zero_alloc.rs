@@ -3,6 +3,8 @@
 //! counted with a counting global allocator on this thread.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::sync::atomic::Ordering;
 
 use bilbo_control::arm_loop::{ArmLoop, SetpointSink, StateSource};
@@ -56,24 +58,6 @@ impl StateSource for FreshState {
     }
 }
 
-/// A quintic rest-to-rest move of 2 s, 0.3 rad on every joint.
-fn plan() -> Vec<Joints> {
-    let n = 2000;
-    let mut out = Vec::new();
-    for k in 0..=n {
-        let s = k as f64 / n as f64;
-        let b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-        let mut q = START;
-        for j in 0..JOINTS {
-            q[j] += 0.3 * b;
-        }
-        out.push(q);
-    }
-    let last = *out.last().unwrap();
-    out.extend([last; 3]);
-    out
-}
-
 #[test]
 fn a_streaming_tick_a_stop_and_holding_make_no_heap_allocation() {
     let limits = bilbo_config::defaults().unwrap().arm_limits().0;
@@ -102,7 +86,8 @@ fn a_streaming_tick_a_stop_and_holding_make_no_heap_allocation() {
     for _ in 0..300 {
         arm_loop.tick();
     }
-    let samples = plan();
+    // A quintic rest-to-rest move of 2 s, 0.3 rad on every joint.
+    let samples = common::quintic_plan(START, 2000, 0.3);
     let mut buffer = PlanBuffer::with_capacity(30_000);
     buffer.fill(samples.iter().copied()).unwrap();
     shared.arms[0]

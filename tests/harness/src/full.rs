@@ -152,7 +152,8 @@ impl FullStack {
     }
 
     /// [`FullStack::start_with_arms`] with `common` (e.g. `--set arms.left.robot=fr3`) added
-    /// to every process's command line, before its own arguments.
+    /// to the command line of every process that reads the configuration (all but
+    /// bilbo-perception), before its own arguments.
     pub fn start_configured(
         common: &[&str],
         control_args: &[&str],
@@ -226,13 +227,13 @@ impl FullStack {
                 args.extend(self.extra_control.iter().map(String::as_str));
                 s.spawn_control(&args)
             }
-            Peer::Planner | Peer::Perception | Peer::Mocap => {
+            // bilbo-perception reads no configuration (it takes no --set).
+            Peer::Perception => s.spawn("bilbo-perception", &["--bag", BAG]),
+            Peer::Planner | Peer::Mocap => {
                 let mut args: Vec<&str> = self.common.iter().map(String::as_str).collect();
-                args.extend(match p {
-                    Peer::Planner => &[][..],
-                    Peer::Perception => &["--bag", BAG][..],
-                    _ => &["--bag", BAG, "--state", "hard", "--seed", "1"][..],
-                });
+                if p == Peer::Mocap {
+                    args.extend(["--bag", BAG, "--state", "hard", "--seed", "1"]);
+                }
                 s.spawn(p.binary(), &args)
             }
         };

@@ -12,6 +12,7 @@
 #![allow(clippy::unwrap_used, clippy::missing_panics_doc)]
 
 pub mod cli;
+pub mod commanded;
 pub mod events;
 pub mod faults;
 pub mod franka_sim;

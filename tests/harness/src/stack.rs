@@ -120,25 +120,34 @@ pub struct RecordedSetpoint {
     pub q: Joints,
 }
 
-/// Reads a `bilbo-arm --record` file.
-pub fn read_arm_record(path: &Path) -> Vec<RecordedSetpoint> {
+/// The rows of a bilbo-arm record CSV (header skipped): `ints` integer columns, then the 7
+/// joint positions.
+fn record_rows(path: &Path, ints: usize) -> Vec<(Vec<u64>, Joints)> {
     let text = std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("arm record {}: {e}", path.display()));
     text.lines()
         .skip(1)
         .map(|line| {
             let f: Vec<&str> = line.split(',').collect();
-            assert_eq!(f.len(), 4 + JOINTS, "record line {line:?}");
+            assert_eq!(f.len(), ints + JOINTS, "record line {line:?}");
             let mut q = [0.0; JOINTS];
             for j in 0..JOINTS {
-                q[j] = f[4 + j].parse().unwrap();
+                q[j] = f[ints + j].parse().unwrap();
             }
-            RecordedSetpoint {
-                seq: f[0].parse().unwrap(),
-                plan_id: f[2].parse().unwrap(),
-                sample: f[3].parse().unwrap(),
-                q,
-            }
+            (f[..ints].iter().map(|v| v.parse().unwrap()).collect(), q)
+        })
+        .collect()
+}
+
+/// Reads a `bilbo-arm --record` file.
+pub fn read_arm_record(path: &Path) -> Vec<RecordedSetpoint> {
+    record_rows(path, 4)
+        .into_iter()
+        .map(|(f, q)| RecordedSetpoint {
+            seq: f[0],
+            plan_id: f[2],
+            sample: u32::try_from(f[3]).unwrap(),
+            q,
         })
         .collect()
 }
@@ -156,22 +165,12 @@ pub struct CommandedSetpoint {
 
 /// Reads a `bilbo-arm --record-commanded` file.
 pub fn read_commanded_record(path: &Path) -> Vec<CommandedSetpoint> {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("arm record {}: {e}", path.display()));
-    text.lines()
-        .skip(1)
-        .map(|line| {
-            let f: Vec<&str> = line.split(',').collect();
-            assert_eq!(f.len(), 2 + JOINTS, "record line {line:?}");
-            let mut q = [0.0; JOINTS];
-            for j in 0..JOINTS {
-                q[j] = f[2 + j].parse().unwrap();
-            }
-            CommandedSetpoint {
-                seq: f[0].parse().unwrap(),
-                tick: f[1].parse().unwrap(),
-                q,
-            }
+    record_rows(path, 2)
+        .into_iter()
+        .map(|(f, q)| CommandedSetpoint {
+            seq: f[0],
+            tick: f[1],
+            q,
         })
         .collect()
 }

@@ -11,74 +11,14 @@
 //! and printed, not asserted: it is the simulator's controller's, not ours.
 #![allow(clippy::unwrap_used)]
 
-use std::collections::HashMap;
 use std::time::Instant;
 
+use bilbo_harness::commanded::check_commanded;
 use bilbo_harness::events;
-use bilbo_harness::faults::check_everything_received;
+use bilbo_harness::faults::{Point, assert_both_stopped, check_everything_received, reach};
 use bilbo_harness::franka_sim::{self, FrankaSim};
-use bilbo_harness::full::{Ended, FullStack};
-use bilbo_harness::stack::{CommandedSetpoint, RecordedSetpoint};
+use bilbo_harness::full::{Ended, FullStack, Peer};
 use bilbo_shm_types::{EpisodeMode, EventKind, JOINTS};
-
-/// What the robot was commanded, checked against what the arm received: each plan's samples
-/// once, in order, one per robot cycle, bit for bit. Returns the plans' lengths.
-fn check_commanded(
-    received: &[RecordedSetpoint],
-    commanded: &[CommandedSetpoint],
-    arm: &str,
-) -> HashMap<u64, usize> {
-    let by_seq: HashMap<u64, &RecordedSetpoint> = received.iter().map(|r| (r.seq, r)).collect();
-    assert!(
-        !commanded.is_empty(),
-        "{arm}: the robot was commanded nothing"
-    );
-    let mut cycles_without = 0;
-    for w in commanded.windows(2) {
-        assert!(
-            w[1].seq == w[0].seq + 1,
-            "{arm}: setpoint {} followed by {} at the robot (dropped, repeated or skipped)",
-            w[0].seq,
-            w[1].seq
-        );
-        cycles_without += w[1].tick - w[0].tick - 1;
-    }
-    let mut plans: HashMap<u64, Vec<u32>> = HashMap::new();
-    for c in commanded {
-        let r = by_seq
-            .get(&c.seq)
-            .unwrap_or_else(|| panic!("{arm}: commanded seq {} was never received", c.seq));
-        assert_eq!(r.q, c.q, "{arm}: seq {} sent as received", c.seq);
-        if r.plan_id != 0 {
-            plans.entry(r.plan_id).or_default().push(r.sample);
-        }
-    }
-    let mut lengths = HashMap::new();
-    for (plan, got) in &plans {
-        let n = received
-            .iter()
-            .filter(|r| r.plan_id == *plan)
-            .map(|r| r.sample)
-            .max()
-            .unwrap();
-        assert_eq!(
-            got,
-            &(0..=n).collect::<Vec<_>>(),
-            "{arm}: plan {plan}'s verified samples at the robot"
-        );
-        lengths.insert(*plan, got.len());
-    }
-    eprintln!(
-        "{arm}: {} setpoints commanded over {} robot cycles ({} cycles without a command \
-         between the first and the last); plans {:?}",
-        commanded.len(),
-        commanded.last().unwrap().tick - commanded[0].tick + 1,
-        cycles_without,
-        lengths
-    );
-    assert_eq!(cycles_without, 0, "{arm}: robot cycles without a command");
-    lengths
-}
 
 /// Percentile `p` (0–1) of `v` (sorted in place).
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -124,6 +64,19 @@ fn simulator_complaints(log: &str) -> Vec<&str> {
         .collect()
 }
 
+/// Every process's configuration for the left arm on `sim` (an FR3, on a stock kernel).
+fn left_on(sim: &FrankaSim) -> Vec<String> {
+    [
+        "arms.left.robot=fr3".to_owned(),
+        "arms.left.backend=franka".to_owned(),
+        format!("arms.left.address={}", sim.address()),
+        "arms.left.realtime=ignore".to_owned(),
+    ]
+    .into_iter()
+    .flat_map(|kv| ["--set".to_owned(), kv])
+    .collect()
+}
+
 #[test]
 fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_without_a_reflex() {
     let test = "one_arm_on_franka_sim";
@@ -133,17 +86,8 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
     let t0 = Instant::now();
     let dir = tempfile::tempdir().unwrap();
     let sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
-    let address = format!("arms.left.address={}", sim.address());
-    let common = [
-        "--set",
-        "arms.left.robot=fr3",
-        "--set",
-        "arms.left.backend=franka",
-        "--set",
-        &address,
-        "--set",
-        "arms.left.realtime=ignore",
-    ];
+    let common = left_on(&sim);
+    let common: Vec<&str> = common.iter().map(String::as_str).collect();
     let mut f = FullStack::start_configured(
         &common,
         &["--set", "episode.max_actions_dynamic_only=1"],
@@ -161,12 +105,21 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
     );
     check_everything_received(&ended);
     leftovers.assert_none();
-    let plans = check_commanded(
+    let left = check_commanded(
         &ended.records[0][0],
         &ended.commanded[0][0],
         "left (franka-sim)",
     );
-    check_commanded(&ended.records[1][0], &ended.commanded[1][0], "right (sim)");
+    let right = check_commanded(&ended.records[1][0], &ended.commanded[1][0], "right (sim)");
+    assert_eq!(
+        left.cycles_without, 0,
+        "robot cycles without a command on franka-sim"
+    );
+    assert_eq!(
+        right.cycles_without, 0,
+        "robot cycles without a command on the sim"
+    );
+    let plans = left.plans;
     let complaints = simulator_complaints(&log);
     assert!(
         complaints.is_empty(),
@@ -182,5 +135,40 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
             max
         );
     }
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+#[test]
+fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
+    let test = "franka_sim_killed_mid_fling";
+    let Some(setup) = franka_sim::setup(test) else {
+        return;
+    };
+    let t0 = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let mut sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
+    let common = left_on(&sim);
+    let common: Vec<&str> = common.iter().map(String::as_str).collect();
+    let mut f = FullStack::start_configured(&common, &[], [&[], &[]]);
+    let at = reach(&mut f, Point::MidFling);
+    let id = at.episode.unwrap();
+    eprintln!("killing franka-sim mid-fling");
+    sim.kill();
+    assert_both_stopped(&mut f, &at.status);
+    let end = f.wait_end(id);
+    assert_eq!(
+        events::kind(&end),
+        EventKind::EpisodeAborted,
+        "{}",
+        events::text(&end)
+    );
+    eprintln!("episode {id}: {}", events::text(&end));
+    // The left arm process lost its robot: it has ended with the error, or is killed now.
+    f.kill(Peer::ArmLeft);
+    let (ended, leftovers) = f.finish();
+    // What the right arm received, and everything the daemon sent either arm, passes the
+    // limits: the stop of the arm whose robot died was the same verified stop.
+    check_everything_received(&ended);
+    leftovers.assert_none();
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }

@@ -4,64 +4,13 @@
 //! verified setpoint exactly once, in order, one per robot cycle.
 #![allow(clippy::unwrap_used)]
 
-use std::collections::HashMap;
 use std::time::Instant;
 
+use bilbo_harness::commanded::check_commanded;
 use bilbo_harness::events;
 use bilbo_harness::faults::check_everything_received;
 use bilbo_harness::full::FullStack;
-use bilbo_harness::stack::{CommandedSetpoint, RecordedSetpoint};
 use bilbo_shm_types::{EpisodeMode, EventKind};
-
-/// The commands of one arm, checked against what it received.
-fn check_arm(received: &[RecordedSetpoint], commanded: &[CommandedSetpoint], arm: &str) -> usize {
-    let by_seq: HashMap<u64, &RecordedSetpoint> = received.iter().map(|r| (r.seq, r)).collect();
-    assert!(!commanded.is_empty(), "{arm}: nothing commanded");
-    // One command per robot cycle from the first to the last: no cycle without one.
-    for w in commanded.windows(2) {
-        assert_eq!(
-            w[1].tick,
-            w[0].tick + 1,
-            "{arm}: a robot cycle without a command"
-        );
-        assert_eq!(
-            w[1].seq,
-            w[0].seq + 1,
-            "{arm}: setpoint {} followed by {} (dropped, repeated or skipped)",
-            w[0].seq,
-            w[1].seq
-        );
-    }
-    // Exactly what was received, bit for bit.
-    for c in commanded {
-        let r = by_seq
-            .get(&c.seq)
-            .unwrap_or_else(|| panic!("{arm}: commanded seq {} never received", c.seq));
-        assert_eq!(r.q, c.q, "{arm}: seq {} commanded as received", c.seq);
-    }
-    // Every plan's samples at the robot: 0, 1, 2, ... each once, none missing.
-    let mut plans: HashMap<u64, Vec<u32>> = HashMap::new();
-    for c in commanded {
-        let r = by_seq[&c.seq];
-        if r.plan_id != 0 {
-            plans.entry(r.plan_id).or_default().push(r.sample);
-        }
-    }
-    assert!(!plans.is_empty(), "{arm}: no plan was streamed");
-    let mut samples = 0;
-    for (plan, got) in &plans {
-        let n = received
-            .iter()
-            .filter(|r| r.plan_id == *plan)
-            .map(|r| r.sample)
-            .max()
-            .unwrap();
-        let expected: Vec<u32> = (0..=n).collect();
-        assert_eq!(got, &expected, "{arm}: plan {plan}'s samples at the robot");
-        samples += got.len();
-    }
-    samples
-}
 
 #[test]
 fn arms_at_0_95_and_1_04_of_nominal_get_every_setpoint_of_a_fling_exactly_once_in_order() {
@@ -93,8 +42,8 @@ fn arms_at_0_95_and_1_04_of_nominal_get_every_setpoint_of_a_fling_exactly_once_i
     check_everything_received(&ended);
     leftovers.assert_none();
     for (k, arm) in [(0, "left"), (1, "right")] {
-        let samples = check_arm(&ended.records[k][0], &ended.commanded[k][0], arm);
-        eprintln!("{arm}: {samples} plan samples, each commanded once in order");
+        let c = check_commanded(&ended.records[k][0], &ended.commanded[k][0], arm);
+        assert_eq!(c.cycles_without, 0, "{arm}: robot cycles without a command");
     }
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }

@@ -353,9 +353,10 @@ impl<'a> ArmProcess<'a> {
             return;
         };
         let sp = *entry.get();
+        let waiting = self.jitter.fill();
         let jitter = &mut self.jitter;
         let record = &mut self.record;
-        let step = intake.read(tick, &sp, |h| {
+        let step = intake.read(tick, &sp, waiting, |h| {
             if h.starts_stream {
                 // Whatever waits of the old stream (a restarted writer's) is void.
                 jitter.reset();
@@ -471,7 +472,8 @@ impl<'a> ArmProcess<'a> {
         let mut intake = SetpointIntake::new(IntakeSettings::default());
         let mut recovery = StreamRecovery::new();
         let mut faulted = false;
-        // The robot's clock (ms) at the last state, for a driver that paces the loop.
+        // The robot's clock (ms) at the last state while a motion ran, for a driver that paces
+        // the loop.
         let mut robot_ms: Option<u64> = None;
         health.state.store(1, Ordering::Relaxed);
         while termination.requested().is_none() {
@@ -496,9 +498,11 @@ impl<'a> ArmProcess<'a> {
                     .map_err(|e| format!("{} arm: {e}", self.arm.name()))?
             } else {
                 // The robot's state opens the cycle (it blocks until the robot's packet); then
-                // what arrived. The cycle count follows the robot's clock: cycles this process
-                // was too late for passed without a command (the robot extrapolated them), so
-                // their setpoints are passed over rather than sent late, a step backwards.
+                // what arrived. During a motion the cycle count follows the robot's clock:
+                // cycles this process was too late for passed without a command (the robot
+                // extrapolated them), so their setpoints are passed over rather than sent late,
+                // a step backwards. Outside a motion (and across its start, which takes a
+                // command exchange) no cycle waits for a command.
                 let state = driver
                     .read_state()
                     .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
@@ -506,7 +510,7 @@ impl<'a> ArmProcess<'a> {
                     Some(last) if state.tick > last => state.tick - last,
                     _ => 1,
                 };
-                robot_ms = Some(state.tick);
+                robot_ms = (state.mode == bilbo_arm::ArmMode::Moving).then_some(state.tick);
                 self.intake(tick, &mut intake);
                 state
             };
