@@ -28,7 +28,10 @@ const PLAN_TIMEOUT_NS: u64 = 60_000_000_000;
 const SETTLED_TIMEOUT_NS: u64 = 10_000_000_000;
 /// Between two settled requests while perception has not enough frames yet.
 const SETTLED_RETRY_NS: u64 = 50_000_000;
-/// A motion may run this much longer than its duration before the episode gives up on it.
+/// A motion may run this much longer than its duration before the episode gives up on it,
+/// unless an arm still streams it: each arm's plan advances at its robot's clock, which is not
+/// the PC's (a simulator on a loaded host was seen at 0.2 of real time), and a robot that stops
+/// consuming is the supervisor's to stop (state age, errors, divergence of the arms).
 const MOTION_GRACE_NS: u64 = 10_000_000_000;
 
 /// The episode's MCAP recording (bilbo-recording): everything both arms received and reported,
@@ -685,7 +688,12 @@ impl Daemon {
                         "the arms were stopped during the motion".into(),
                     ));
                 }
-                if now > *deadline_ns {
+                let streaming = self
+                    .shared
+                    .arms
+                    .iter()
+                    .any(|a| a.plan_id.load(Ordering::Relaxed) == *plan_id);
+                if now > *deadline_ns && !streaming {
                     return Some((
                         EpisodePhase::Aborted,
                         format!("plan {plan_id} did not finish"),
