@@ -11,14 +11,20 @@
 //! and printed, not asserted: it is the simulator's controller's, not ours.
 #![allow(clippy::unwrap_used)]
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use bilbo_harness::commanded::check_commanded;
 use bilbo_harness::events;
 use bilbo_harness::faults::{Point, assert_both_stopped, check_everything_received, reach};
 use bilbo_harness::franka_sim::{self, FrankaSim};
-use bilbo_harness::full::{Ended, FullStack, Peer};
-use bilbo_shm_types::{EpisodeMode, EventKind, JOINTS};
+use bilbo_harness::full::{ArmStateWatch, Ended, FullStack, Peer};
+use bilbo_harness::stack::{read_arm_record, read_commanded_record};
+use bilbo_harness::{Stack, quintic_move, to_samples};
+use bilbo_shm_types::trajectory::trajectory_header;
+use bilbo_shm_types::{
+    Arm, CommandCode, EpisodeCommand, EpisodeMode, EventKind, JOINTS, Joints, LoopMode, MethodCode,
+    PlanKind, ReplyStatus, RobotModelCode,
+};
 
 /// Percentile `p` (0–1) of `v` (sorted in place).
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -103,8 +109,10 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
     );
     let id = f.start_accepted(EpisodeMode::DynamicOnly);
     let end = f.wait_end(id);
-    let (ended, leftovers) = f.finish();
+    // What the simulator said while the stack ran (stopping the daemon ends the stream, and
+    // the simulator then rightly aborts the hold on its lost-cycles rule).
     let log = sim.log_text();
+    let (ended, leftovers) = f.finish();
     assert_ne!(
         events::kind(&end),
         EventKind::EpisodeAborted,
@@ -182,5 +190,123 @@ fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
     // limits: the stop of the arm whose robot died was the same verified stop.
     check_everything_received(&ended);
     leftovers.assert_none();
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// `q` moved by `delta` on every joint (alternating signs).
+fn moved(q: &Joints, delta: f64) -> Joints {
+    let mut out = *q;
+    for (j, v) in out.iter_mut().enumerate() {
+        *v += delta * if j % 2 == 0 { 1.0 } else { -1.0 };
+    }
+    out
+}
+
+#[test]
+fn a_verified_joint_move_reaches_franka_sim_sample_for_sample_without_a_reflex() {
+    let test = "franka_sim_joint_move";
+    let Some(setup) = franka_sim::setup(test) else {
+        return;
+    };
+    let t0 = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
+    let common = left_on(&sim);
+    let mut s = Stack::new();
+    let commanded: Vec<String> = ["left", "right"]
+        .iter()
+        .map(|a| s.path(&format!("commanded_{a}.csv")).display().to_string())
+        .collect();
+    let mut left_args: Vec<&str> = common.iter().map(String::as_str).collect();
+    left_args.extend(["--record-commanded", &commanded[0]]);
+    let mut right_args: Vec<&str> = common.iter().map(String::as_str).collect();
+    right_args.extend(["--record-commanded", &commanded[1]]);
+    let left_arm = s.spawn_arm("left", &left_args);
+    let right_arm = s.spawn_arm("right", &right_args);
+    let mut control_args: Vec<&str> = common.iter().map(String::as_str).collect();
+    control_args.extend(["--set", "control.max_index_divergence=100000"]);
+    let control = s.spawn_control(&control_args);
+    s.wait_holding(Duration::from_secs(120));
+    // Where each arm is commanded now (the simulator's initial pose for the left one).
+    let start = |s: &Stack, arm: Arm| ArmStateWatch::open(s, arm).get().unwrap().q_commanded;
+    let (ql, qr) = (start(&s, Arm::Left), start(&s, Arm::Right));
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 2.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 2.0);
+    let samples = to_samples(&left, &right);
+    let header = trajectory_header(
+        7,
+        7,
+        samples.len() as u32,
+        PlanKind::DynamicPrimitive,
+        MethodCode::Opt,
+        [RobotModelCode::Fr3, RobotModelCode::Fr3],
+        left[0],
+        right[0],
+    );
+    s.publish_trajectory(header, &samples);
+    let reply = s.command(|id| EpisodeCommand::simple(id, CommandCode::Execute));
+    assert_eq!(
+        reply.status,
+        ReplyStatus::Accepted.code(),
+        "{:?}",
+        reply.text.as_str()
+    );
+    s.wait_for(
+        "plan 7 to finish on both arms",
+        Duration::from_secs(300),
+        |s| {
+            s.status().is_some_and(|st| {
+                st.arms
+                    .iter()
+                    .all(|a| a.finished_plan_id == 7 && a.mode == LoopMode::Holding.code())
+            })
+        },
+    );
+    // The arms still hold their last commands: let them consume what is written, then end.
+    std::thread::sleep(Duration::from_millis(500));
+    // What the simulator said while the stack ran (stopping the daemon ends the stream, and
+    // the simulator then rightly aborts the hold on its lost-cycles rule).
+    let log = sim.log_text();
+    s.proc(control).signal(libc::SIGTERM);
+    assert!(s.proc(control).wait(Duration::from_secs(60)).success());
+    for (i, name) in [(left_arm, "left"), (right_arm, "right")] {
+        s.proc(i).signal(libc::SIGTERM);
+        assert!(
+            s.proc(i).wait(Duration::from_secs(60)).success(),
+            "bilbo-arm {name}\n{}",
+            s.logs()
+        );
+    }
+    for (k, (name, sent)) in [("left (franka-sim)", &left), ("right (sim)", &right)]
+        .into_iter()
+        .enumerate()
+    {
+        let arm = ["left", "right"][k];
+        let received = read_arm_record(&s.path(&format!("record_{arm}.csv")));
+        let cmd = read_commanded_record(std::path::Path::new(&commanded[k]));
+        let c = check_commanded(&received, &cmd, name);
+        // The plan's samples at the robot are the verified trajectory, bit for bit.
+        let by_seq: std::collections::HashMap<u64, _> =
+            received.iter().map(|r| (r.seq, r)).collect();
+        let on_plan: Vec<Joints> = cmd
+            .iter()
+            .filter(|x| by_seq[&x.seq].plan_id == 7)
+            .map(|x| x.q)
+            .collect();
+        assert_eq!(
+            &on_plan, sent,
+            "{name}: the robot got the verified trajectory"
+        );
+        assert_eq!(
+            c.cycles_without, 0,
+            "{name}: robot cycles without a command"
+        );
+    }
+    let complaints = simulator_complaints(&log);
+    assert!(
+        complaints.is_empty(),
+        "franka-sim complained:\n{}",
+        complaints.join("\n")
+    );
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
