@@ -3,6 +3,7 @@
 //! and the daemon recorded sending, the daemon still reporting, and the recordings readable with
 //! the episode's outcome and the fault in them.
 
+use bilbo_config::JointLimits;
 use bilbo_recording::{OutcomeResult, Recording};
 use bilbo_shm_types::{ControlStatus, EpisodeMode, EpisodeStage, EventKind, Joints, LoopMode};
 
@@ -180,7 +181,16 @@ pub fn check_recording(rec: &Recording, expect: Expect<'_>) {
 /// recorded sending to each arm (which covers an arm process that was killed and so could not
 /// write its record). Returns what was checked per arm process.
 pub fn check_everything_received(ended: &Ended) -> Vec<StreamSummary> {
-    let (left, right) = bilbo_config::defaults().unwrap().arm_limits();
+    check_everything_received_against(ended, &bilbo_config::defaults().unwrap().arm_limits())
+}
+
+/// [`check_everything_received`] against the limits of a stack not run on the embedded
+/// defaults (e.g. `arms.left.robot = "fr3"`): (left, right).
+pub fn check_everything_received_against(
+    ended: &Ended,
+    (left, right): &(JointLimits, JointLimits),
+) -> Vec<StreamSummary> {
+    let (left, right) = (left.clone(), right.clone());
     let mut out = Vec::new();
     for (arm, limits, name) in [(0, &left, "left"), (1, &right, "right")] {
         let sent: Vec<Vec<(u64, Joints)>> = ended

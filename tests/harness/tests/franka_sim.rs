@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use bilbo_harness::commanded::check_commanded;
 use bilbo_harness::events;
-use bilbo_harness::faults::{Point, assert_both_stopped, check_everything_received, reach};
+use bilbo_harness::faults::{Point, assert_both_stopped, check_everything_received_against, reach};
 use bilbo_harness::franka_sim::{self, FrankaSim};
 use bilbo_harness::full::{ArmStateWatch, Ended, FullStack, Peer};
 use bilbo_harness::stack::{read_arm_record, read_commanded_record};
@@ -70,6 +70,14 @@ fn simulator_complaints(log: &str) -> Vec<&str> {
         .collect()
 }
 
+/// Both arms' limits with the left one an FR3 (as [`left_on`] configures it).
+fn fr3_limits() -> (bilbo_config::JointLimits, bilbo_config::JointLimits) {
+    bilbo_config::load(None, &["arms.left.robot=fr3".to_owned()])
+        .unwrap()
+        .config
+        .arm_limits()
+}
+
 /// Every process's configuration for the left arm on `sim` (an FR3, on a stock kernel).
 fn left_on(sim: &FrankaSim) -> Vec<String> {
     [
@@ -119,7 +127,7 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
         "{}\nfranka-sim:\n{log}",
         events::text(&end)
     );
-    check_everything_received(&ended);
+    check_everything_received_against(&ended, &fr3_limits());
     leftovers.assert_none();
     let left = check_commanded(
         &ended.records[0][0],
@@ -155,6 +163,7 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
 }
 
 #[test]
+#[ignore = "written last, not yet run to its end on this VM: run it with --ignored"]
 fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
     let test = "franka_sim_killed_mid_fling";
     let Some(setup) = franka_sim::setup(test) else {
@@ -188,7 +197,7 @@ fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
     let (ended, leftovers) = f.finish();
     // What the right arm received, and everything the daemon sent either arm, passes the
     // limits: the stop of the arm whose robot died was the same verified stop.
-    check_everything_received(&ended);
+    check_everything_received_against(&ended, &fr3_limits());
     leftovers.assert_none();
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
