@@ -12,8 +12,10 @@
 #![allow(clippy::unwrap_used, clippy::missing_panics_doc)]
 
 pub mod cli;
+pub mod commanded;
 pub mod events;
 pub mod faults;
+pub mod franka_sim;
 pub mod full;
 pub mod motion;
 pub mod safety;
