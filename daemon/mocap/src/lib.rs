@@ -8,9 +8,10 @@
 //! * [`read_c3d_markers`], [`write_c3d_markers`], [`read_c3d_rigid_bodies`],
 //!   [`write_c3d_rigid_bodies`]: C3D through `c3dio` (rigid bodies as axis points, see [`c3d`]).
 //! * [`NatNetStream`]: one NatNet datagram → a checked marker frame (access control, decoding
-//!   with the `natnet` crate, labeled/unlabeled/occluded markers, frame checks, frame-number
-//!   unwrapping, capture time stamp); [`natnet_synthetic`] writes datagrams from the SDK layout
-//!   for synthetic servers.
+//!   with the `natnet` crate through [`decode_frame`], which settles the NatNet 4.0 frame
+//!   suffix, labeled/unlabeled/occluded markers, frame checks, frame-number unwrapping, capture
+//!   time stamp); [`natnet_synthetic`] writes datagrams from the SDK layout for synthetic
+//!   servers.
 //! * [`check_points`]: the checks every published frame passes (count, finite, plausible).
 //!
 //! Every file error is a [`MocapError`] naming the file, the place (line and column, or frame and
@@ -22,6 +23,7 @@ mod frame_check;
 mod gaps;
 mod motive_csv;
 mod motive_table;
+mod natnet_frame;
 mod natnet_stream;
 pub mod natnet_synthetic;
 mod options;
@@ -35,6 +37,7 @@ pub use error::{ErrorKind, Location, MocapError};
 pub use frame_check::{FrameDefect, FrameLimits, check_points};
 pub use gaps::{DEFAULT_MAX_GAP_FRAMES, EdgeRule, GapRule};
 pub use motive_csv::{read_motive_csv, read_motive_marker_csv};
+pub use natnet_frame::{DecodedFrame, FrameSuffix, decode_frame};
 pub use natnet_stream::{
     DEFAULT_RESTART_GAP_FRAMES, Datagram, DatagramRejection, MARKER_OCCLUDED, MARKER_UNLABELED,
     MarkerSelection, NatNetStream, NatNetStreamConfig, NatNetStreamError, StreamCounts,

@@ -20,11 +20,13 @@
 //!    at; everything else is [`DatagramRejection::ForeignSender`]. The port is not compared: a
 //!    multicast stream comes from the server's ephemeral data socket. (Hygiene, not
 //!    authentication: NatNet has none, and a sender on the LAN can forge its source address.)
-//! 2. **Decoding** with [`natnet::ParsePolicy::Compatible`], so an extension a newer Motive
-//!    appends inside a sized section does not drop every frame; the declared payload size of
-//!    the header is ignored (the crate treats it as telemetry: all datagram bytes are the
-//!    payload). Messages other than frame-of-data (MODELDEF, message strings, replies on the
-//!    unicast command socket) are [`Datagram::Other`], not errors.
+//! 2. **Decoding** with [`crate::decode_frame`]: NatNet 4.0 frames with or without the
+//!    8-byte precision timestamp (the length decides, `docs/natnet.md`), everything else with
+//!    [`natnet::ParsePolicy::Compatible`], so an extension a newer Motive appends inside a
+//!    sized section does not drop every frame; the declared payload size of the header is
+//!    ignored (the crate treats it as telemetry: all datagram bytes are the payload). Messages
+//!    other than frame-of-data (MODELDEF, message strings, replies on the unicast command
+//!    socket) are [`Datagram::Other`], not errors.
 //! 3. **Markers**: every entry of the frame's labeled-marker list — labeled and unlabeled
 //!    (params bit `0x10`), as the authors' ROS driver did (perception.md §4) — or only one kind
 //!    ([`MarkerSelection`]). Entries flagged occluded (params bit `0x01`) are skipped and
@@ -45,9 +47,10 @@
 
 use std::net::{IpAddr, SocketAddr};
 
-use natnet::{FrameOfData, MessageHeader, NAT_FRAMEOFDATA, ParsePolicy, Version};
+use natnet::{FrameOfData, MessageHeader, NAT_FRAMEOFDATA, Version};
 
 use crate::frame_check::{FrameDefect, FrameLimits, check_points};
+use crate::natnet_frame::{FrameSuffix, decode_frame};
 
 /// Labeled-marker `params` bit: the marker is occluded this frame (NatNet SDK `NatNetTypes.h`).
 pub const MARKER_OCCLUDED: u16 = 0x01;
@@ -194,6 +197,9 @@ pub struct StreamCounts {
     pub restarts: u64,
     /// Occluded marker entries skipped in accepted frames.
     pub occluded_skipped: u64,
+    /// Accepted NatNet 4.0 frames that carried the 8-byte precision timestamp
+    /// ([`FrameSuffix::PrecisionIn4_0`]).
+    pub precision_in_4_0: u64,
 }
 
 impl StreamCounts {
@@ -317,9 +323,8 @@ impl NatNetStream {
                 message_id: header.message_id,
             });
         }
-        let frame =
-            FrameOfData::parse_with_policy(datagram, self.config.version, ParsePolicy::Compatible)
-                .map_err(undecodable)?;
+        let decoded = decode_frame(datagram, self.config.version).map_err(undecodable)?;
+        let frame = decoded.frame;
         let natnet_frame_number = frame.frame_number;
 
         let mut points = Vec::with_capacity(frame.labeled_markers.len());
@@ -354,6 +359,9 @@ impl NatNetStream {
         }
         if restarted {
             self.counts.restarts += 1;
+        }
+        if decoded.suffix == FrameSuffix::PrecisionIn4_0 {
+            self.counts.precision_in_4_0 += 1;
         }
         self.last = Some(LastFrame {
             natnet: natnet_frame_number,

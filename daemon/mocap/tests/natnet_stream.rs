@@ -57,6 +57,7 @@ fn frame(n: i32) -> SyntheticFrame {
             id: 3,
             position: [0.5, 1.5, 0.0],
             orientation: [0.0, 0.0, 0.0, 1.0],
+            ..SyntheticRigidBody::default()
         }],
         labeled_markers: vec![
             m(65537, 0.1, 0),
@@ -68,6 +69,7 @@ fn frame(n: i32) -> SyntheticFrame {
         timestamp_s: f64::from(n) / 120.0,
         camera_mid_exposure: 1_000_000,
         transmit: 1_020_000, // 2 ms after mid-exposure at 10 MHz
+        ..SyntheticFrame::default()
     }
 }
 
@@ -113,6 +115,53 @@ fn sdk_layout_packets_decode_in_every_supported_version() {
         assert_eq!(stream.counts().frames, 1);
         assert_eq!(stream.counts().occluded_skipped, 1);
     }
+}
+
+/// NatNet 4.0 in both suffix layouts (docs/natnet.md): the SDK 4.0 one, and with the 8-byte
+/// precision timestamp natnetsdk reads; the length decides, the markers are the same.
+#[test]
+fn natnet_4_0_frames_decode_with_or_without_the_precision_timestamp() {
+    let v40 = Version::new(4, 0, 0, 0);
+    let mut f = frame(7);
+    f.precision_timestamp = (1_766_500_000, 12_345);
+    f.params = 0x01;
+    let sdk = f.datagram(SyntheticLayout::V3);
+    let with_precision = f.datagram(SyntheticLayout::V4_0WithPrecision);
+    assert_eq!(with_precision.len(), sdk.len() + 8);
+
+    let a = bilbo_mocap::decode_frame(&sdk, v40).unwrap();
+    assert_eq!(a.suffix, bilbo_mocap::FrameSuffix::AsVersion);
+    assert_eq!(a.frame.params, 0x01);
+    assert_eq!(a.frame.timing.precision_timestamp_secs, 0);
+    let b = bilbo_mocap::decode_frame(&with_precision, v40).unwrap();
+    assert_eq!(b.suffix, bilbo_mocap::FrameSuffix::PrecisionIn4_0);
+    assert_eq!(b.frame.params, 0x01);
+    assert_eq!(
+        (
+            b.frame.timing.precision_timestamp_secs,
+            b.frame.timing.precision_timestamp_fractional_secs
+        ),
+        (1_766_500_000, 12_345)
+    );
+    assert_eq!(b.frame.labeled_markers, a.frame.labeled_markers);
+    assert_eq!(b.frame.rigid_bodies, a.frame.rigid_bodies);
+    // Other versions have one layout: the 4.0 variant is not looked for in 3.1.
+    let c = bilbo_mocap::decode_frame(&sdk, Version::new(3, 1, 0, 0)).unwrap();
+    assert_eq!(c.suffix, bilbo_mocap::FrameSuffix::AsVersion);
+
+    let mut stream = NatNetStream::new(config(v40)).unwrap();
+    let x = accepted(stream.accept(&sdk, from_server(), 5_000_000_000));
+    let mut g = f.clone();
+    g.frame_number = 8;
+    let y = accepted(stream.accept(
+        &g.datagram(SyntheticLayout::V4_0WithPrecision),
+        from_server(),
+        5_010_000_000,
+    ));
+    assert_eq!(x.points, y.points);
+    assert_eq!((x.frame_number, y.frame_number), (7, 8));
+    assert_eq!(stream.counts().frames, 2);
+    assert_eq!(stream.counts().precision_in_4_0, 1);
 }
 
 #[test]
@@ -387,28 +436,42 @@ proptest! {
         }
     }
 
-    /// Every strict prefix of a valid datagram is rejected as undecodable; a random byte
-    /// flipped anywhere never panics.
+    /// Every strict prefix of a valid datagram (in each layout) is rejected as undecodable —
+    /// except that a 4.0 frame with the precision timestamp, cut inside its last 8 bytes, is
+    /// long enough for the compatible SDK 4.0 reading (the layouts differ only by those
+    /// bytes), which then has the whole frame's markers; a random byte flipped anywhere never
+    /// panics.
     #[test]
     fn truncated_or_corrupted_frames_never_panic(
         cut in 0usize..10_000,
         at in 0usize..10_000,
         value in any::<u8>(),
-        v41 in any::<bool>(),
+        which in 0usize..4,
     ) {
-        let (version, layout) = if v41 {
-            (Version::V4_1, SyntheticLayout::V4_1)
-        } else {
-            (Version::new(3, 1, 0, 0), SyntheticLayout::V3)
-        };
-        let good = frame(9).datagram(layout);
+        let (version, layout) = [
+            (Version::V4_1, SyntheticLayout::V4_1),
+            (Version::new(3, 1, 0, 0), SyntheticLayout::V3),
+            (Version::new(4, 0, 0, 0), SyntheticLayout::V3),
+            (Version::new(4, 0, 0, 0), SyntheticLayout::V4_0WithPrecision),
+        ][which];
+        let mut f = frame(9);
+        f.precision_timestamp = (1_766_500_000, 7);
+        let good = f.datagram(layout);
         let mut s = NatNetStream::new(config(version)).unwrap();
         let cut = cut % good.len();
-        let rejected = matches!(
-            s.accept(&good[..cut], from_server(), 1),
-            Err(DatagramRejection::Undecodable { .. })
-        );
-        prop_assert!(rejected, "prefix of {} bytes accepted", cut);
+        let tolerated = layout == SyntheticLayout::V4_0WithPrecision && cut >= good.len() - 8;
+        match s.accept(&good[..cut], from_server(), 1) {
+            Err(DatagramRejection::Undecodable { .. }) => {}
+            Ok(Datagram::Frame(got)) if tolerated => {
+                let full = accepted(NatNetStream::new(config(version)).unwrap().accept(
+                    &good,
+                    from_server(),
+                    1,
+                ));
+                prop_assert_eq!(got.points, full.points);
+            }
+            other => prop_assert!(false, "prefix of {} bytes: {:?}", cut, other),
+        }
         let mut bad = good.clone();
         bad[at % good.len()] = value;
         let _ = s.accept(&bad, from_server(), 2);

@@ -352,7 +352,7 @@ fn run(args: &Args) -> Result<(), String> {
     let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
     let c = stream.as_ref().map(|s| *s.counts()).unwrap_or_default();
     eprintln!(
-        "bilbo-natnet: terminating; published={published} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} connects={connects} connect_failures={connect_failures}",
+        "bilbo-natnet: terminating; published={published} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={connects} connect_failures={connect_failures}",
         c.frames,
         c.other_messages,
         c.foreign,
@@ -362,7 +362,8 @@ fn run(args: &Args) -> Result<(), String> {
         c.absurd_coordinate,
         c.out_of_order,
         c.restarts,
-        c.occluded_skipped
+        c.occluded_skipped,
+        c.precision_in_4_0
     );
     Ok(())
 }
