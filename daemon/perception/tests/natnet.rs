@@ -3,7 +3,8 @@
 //! byte by byte from the SDK layout) → `bilbo-natnet` → `bilbo-perception` → bag metrics
 //! received by the test on iceoryx2, checked against `compute_metrics` of the same markers.
 //! Garbage packets, packets from another address, NaN frames and repeated frames are counted
-//! and dropped; both processes survive.
+//! and dropped; both processes survive. NatNet 3.1 (multicast), 4.0 (both frame-suffix
+//! layouts) and 4.1 (unicast) are streamed.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -187,6 +188,8 @@ fn natnet_frame(n: i32, points: &[[f64; 3]]) -> SyntheticFrame {
         timestamp_s: f64::from(n) / 120.0,
         camera_mid_exposure: 1_000_000 + 83_333 * n as u64,
         transmit: 1_000_000 + 83_333 * n as u64 + LATENCY_TICKS,
+        // (Written only in the layouts that have it.)
+        precision_timestamp: (1_766_500_000 + n as u32, 83_333 * n as u32),
         ..SyntheticFrame::default()
     }
 }
@@ -413,6 +416,57 @@ fn unicast_natnet_4_1_frames_become_bag_metrics_and_bad_packets_are_dropped() {
         stack.server.disconnects.load(Ordering::Relaxed) == 1
     });
     assert!(stack.perception().still_running());
+    let (status, _) = stack.perception.take().unwrap().terminate();
+    assert!(status.is_some_and(|s| s.success()));
+}
+
+/// NatNet 4.0 (Motive 3.0) in the layout of NaturalPoint's C++ SDK 4.0 and in the one its
+/// Python depacketizer reads (8 more bytes: the precision timestamp; docs/natnet.md): both
+/// reach perception and become metrics.
+#[test]
+fn unicast_natnet_4_0_frames_in_either_suffix_layout_become_bag_metrics() {
+    let server = SyntheticServer::start([4, 0, 0, 0], None);
+    let (mut stack, names) = start_stack(server);
+    let metrics_service = open::bag_metrics(&stack.node, &names).unwrap();
+    let metrics = metrics_service.subscriber_builder().create().unwrap();
+    let marker_service = open::markers(&stack.node, &names).unwrap();
+    let markers = marker_service.subscriber_builder().create().unwrap();
+    wait_until(
+        "bilbo-natnet to connect and both processes to open the markers",
+        || {
+            assert!(stack.natnet().still_running(), "bilbo-natnet exited early");
+            let c = marker_service.dynamic_config();
+            stack.server.client().is_some()
+                && c.number_of_publishers() == 1
+                && c.number_of_subscribers() == 2
+        },
+    );
+    for (n, layout, scale) in [
+        (1, SyntheticLayout::V3, 1.0),
+        (2, SyntheticLayout::V4_0WithPrecision, 1.1),
+        (3, SyntheticLayout::V3, 0.9),
+        (4, SyntheticLayout::V4_0WithPrecision, 1.05),
+    ] {
+        send_and_check(
+            &stack.server,
+            layout,
+            &markers,
+            &metrics,
+            n,
+            n as u64,
+            &round_rim(scale),
+        );
+    }
+    let (status, stderr) = stack.natnet.take().unwrap().terminate();
+    assert!(status.is_some_and(|s| s.success()), "{status:?}\n{stderr}");
+    for (key, value) in [
+        ("published", 4),
+        ("frames", 4),
+        ("undecodable", 0),
+        ("precision_in_4_0", 2),
+    ] {
+        assert_eq!(summary_count(&stderr, key), value, "{key}");
+    }
     let (status, _) = stack.perception.take().unwrap().terminate();
     assert!(status.is_some_and(|s| s.success()));
 }
