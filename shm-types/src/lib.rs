@@ -61,8 +61,8 @@
 //! - Trajectory, tight QoS (1 subscriber, buffer 1, borrow 1, no history, 1 loan = 3 chunks
 //!   of 20 000 samples): data segment 13 440 762 B (13.4 MB), 4.49 MB allocated after one
 //!   20 000-sample send.
-//! - All services of one stack with one writer and one reader each: 54.39 MB apparent, of
-//!   which 53.76 MB is the trajectory segment; markers 0.40 MB, events 0.15 MB, the rest
+//! - All services of one stack with one writer and one reader each: 54.64 MB apparent, of
+//!   which 53.76 MB is the trajectory segment; markers 0.65 MB, events 0.15 MB, the rest
 //!   below 20 kB each.
 //!
 //! Reproduce: `cargo test -p bilbo-shm-types --test trajectory_slice --test shm_budget --

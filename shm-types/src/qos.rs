@@ -33,7 +33,7 @@
 //! | plan | req/resp | 1 planner | 2 clients | – | 2 responses | 1 | 1 | responses safe |
 //! | episode | req/resp | 1 control | 4 clients | – | 2 responses | 1 | 1 | responses safe |
 //! | bag_metrics | pub/sub | 1 perception | 4 | 1 | 8 | 2 | 2 | safe |
-//! | markers | pub/sub | 1 mocap | 3 | 0 | 8 | 2 | 2 | safe |
+//! | markers | pub/sub | 1 mocap | 5 (perception, control, 3 observers) | 0 | 8 | 2 | 2 | safe |
 //! | events | pub/sub | 1 control | 4 | 32 | 64 | 2 | 2 | safe |
 //! | `heartbeat/<process>` | pub/sub | 1 | 4 | 1 | 2 | 1 | 1 | safe |
 //! | settled | req/resp | 1 perception | 4 clients | – | 2 responses | 1 | 1 | responses safe |
@@ -44,7 +44,10 @@
 //!   newest plan matters (the control matches `plan_id` against the planner's reply).
 //! - bag_metrics: buffer 8 ≈ 65 ms at 120 Hz, so the supervisor can poll at 10 Hz and still see
 //!   the frames since its last look.
-//! - markers: buffer 8 frames for perception's aggregation; no history (old frames are stale).
+//! - markers: buffer 8 frames for perception's aggregation; no history (old frames are stale);
+//!   three observer slots, because the marker cloud is what a lab watches and records beside
+//!   the stack (the live view plus a recorder or a script), and a subscriber costs only its
+//!   own 10 chunks (123 kB).
 //! - events: history 32 so a late `bilboctl watch` sees the recent steps; buffer 64 so a
 //!   watcher that is descheduled for a moment loses nothing.
 //! - history is delivered by the *publisher*: a late subscriber gets it when the publisher
@@ -223,10 +226,11 @@ pub const BAG_METRICS: PubSubQos = PubSubQos {
     enable_safe_overflow: true,
 };
 
-/// `<prefix>/v1/markers`.
+/// `<prefix>/v1/markers`: read by perception and the control's recorder, and by up to three
+/// observers at once (the live view, a recorder, a lab's own script through the Python client).
 pub const MARKERS: PubSubQos = PubSubQos {
     max_publishers: 1,
-    max_subscribers: 3,
+    max_subscribers: 5,
     max_nodes: 8,
     history_size: 0,
     subscriber_max_buffer_size: 8,
