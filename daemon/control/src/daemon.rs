@@ -139,6 +139,8 @@ pub struct Daemon {
     recorder: Option<episode_run::Recording>,
     metrics_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::BagMetricsMsg, ()>>,
     markers_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::MarkerFrame, ()>>,
+    /// The age bound on the newest marker frame while an episode measures.
+    marker_watch: bilbo_episode::MarkerWatch,
     _dma: Option<CpuDmaLatency>,
 }
 
@@ -294,7 +296,7 @@ impl Daemon {
             }
         };
 
-        // What perception sees and computes, for the recording.
+        // What perception sees and computes, for the recording (and the marker frames' age).
         let metrics_sub = open::bag_metrics(&node, names)
             .ok()
             .and_then(|svc| svc.subscriber_builder().create().ok());
@@ -398,6 +400,9 @@ impl Daemon {
             recorder: None,
             metrics_sub,
             markers_sub,
+            marker_watch: bilbo_episode::MarkerWatch::new(
+                options.config.episode.max_marker_age_ns(),
+            ),
             _dma: dma,
             options,
         })

@@ -8,12 +8,14 @@
 //! [`DecisionRecord`] with the metrics and [`Verdicts`] that caused it.
 //!
 //! The rules, their order and the handling of undefined metrics are documented in [`episode`]
-//! and [`observation`]. Pure: no IPC, no threads, no clock — the settle time and frame count in
-//! [`EpisodeSettings`] are for the supervisor, which owns time.
+//! and [`observation`]. [`MarkerWatch`] bounds the age of the newest marker frame while the
+//! supervisor measures. Pure: no IPC, no threads, no clock — the settle time, frame count and
+//! timeouts in [`EpisodeSettings`] are for the supervisor, which owns time.
 
 pub mod decision;
 pub mod episode;
 pub mod error;
+pub mod marker_watch;
 pub mod mode;
 pub mod observation;
 pub mod settings;
@@ -21,6 +23,7 @@ pub mod settings;
 pub use decision::{Action, DecisionRecord, Outcome, RangeEnd, Reason, Step};
 pub use episode::Episode;
 pub use error::{EpisodeError, ObservationError};
+pub use marker_watch::{MarkerWatch, QuietMocap};
 pub use mode::{Mode, Stage};
 pub use observation::{ElongationCheck, Observation, TargetCheck, Verdicts};
 pub use settings::EpisodeSettings;

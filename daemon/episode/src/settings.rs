@@ -27,6 +27,10 @@ pub const MAX_TARGET_RATIO: f64 = 10.0;
 /// The longest settle time accepted (s).
 pub const MAX_SETTLE_TIME_S: f64 = 60.0;
 
+/// The longest settled-metrics timeout and marker-frame age accepted (s): longer is a typo
+/// (milliseconds written as seconds), and an episode would hang that long on a dead peer.
+pub const MAX_WAIT_S: f64 = 600.0;
+
 /// Budgets, targets and the refinement step of an episode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -55,6 +59,15 @@ pub struct EpisodeSettings {
     pub settle_time_s: f64,
     /// Frames perception aggregates into one settled observation.
     pub settled_frames: u32,
+    /// How long a measurement may wait for perception's settled metrics (s) before the episode
+    /// is aborted.
+    pub settled_timeout_s: f64,
+    /// How old the newest marker frame may be while an episode measures (s): older, the mocap
+    /// source has gone quiet and the episode is aborted at once, with an event naming the
+    /// source, instead of waiting out `settled_timeout_s`. The default, 0.5 s, is 60 frame
+    /// periods at 120 Hz (the rate BILBO's recordings have): no jitter of a live stream comes
+    /// near it, and it is half the default settle time.
+    pub max_marker_age_s: f64,
 }
 
 impl Default for EpisodeSettings {
@@ -70,6 +83,8 @@ impl Default for EpisodeSettings {
             distance_tolerance_m: 0.001,
             settle_time_s: 1.0,
             settled_frames: 12,
+            settled_timeout_s: 10.0,
+            max_marker_age_s: 0.5,
         }
     }
 }
@@ -140,6 +155,29 @@ impl EpisodeSettings {
                 "must be between 1 and 240 frames (perception's ring)",
             ));
         }
+        for (key, value) in [
+            ("settled_timeout_s", self.settled_timeout_s),
+            ("max_marker_age_s", self.max_marker_age_s),
+        ] {
+            if !(value.is_finite() && value > 0.0 && value <= MAX_WAIT_S) {
+                return Err(invalid(key, value, "must be in (0, 600] seconds"));
+            }
+        }
         Ok(())
     }
+
+    /// [`Self::settled_timeout_s`] in ns.
+    pub fn settled_timeout_ns(&self) -> u64 {
+        seconds_to_ns(self.settled_timeout_s)
+    }
+
+    /// [`Self::max_marker_age_s`] in ns.
+    pub fn max_marker_age_ns(&self) -> u64 {
+        seconds_to_ns(self.max_marker_age_s)
+    }
+}
+
+/// A validated duration (finite, ≥ 0, ≤ [`MAX_WAIT_S`]) in ns; anything else saturates.
+fn seconds_to_ns(s: f64) -> u64 {
+    (s * 1e9) as u64
 }

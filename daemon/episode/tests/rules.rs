@@ -496,6 +496,11 @@ fn the_defaults_are_the_papers() {
     );
     assert_eq!(s.step_m, 0.01);
     assert_eq!((s.settle_time_s, s.settled_frames), (1.0, 12));
+    assert_eq!((s.settled_timeout_s, s.max_marker_age_s), (10.0, 0.5));
+    assert_eq!(
+        (s.settled_timeout_ns(), s.max_marker_age_ns()),
+        (10_000_000_000, 500_000_000)
+    );
     s.validate().unwrap();
     assert_eq!(Mode::Bilbo.budget(&s), 20);
 }
@@ -516,7 +521,7 @@ fn settings_read_from_toml_with_defaults_and_reject_unknown_keys() {
 #[test]
 fn every_bad_setting_is_named() {
     type Edit = fn(&mut EpisodeSettings);
-    let cases: [(Edit, &str); 13] = [
+    let cases: [(Edit, &str); 17] = [
         (
             |s| s.max_actions_dynamic_only = 0,
             "max_actions_dynamic_only",
@@ -536,6 +541,10 @@ fn every_bad_setting_is_named() {
         (|s| s.settle_time_s = -1.0, "settle_time_s"),
         (|s| s.settled_frames = 0, "settled_frames"),
         (|s| s.settled_frames = 241, "settled_frames"),
+        (|s| s.settled_timeout_s = 0.0, "settled_timeout_s"),
+        (|s| s.settled_timeout_s = 10_000.0, "settled_timeout_s"),
+        (|s| s.max_marker_age_s = f64::NAN, "max_marker_age_s"),
+        (|s| s.max_marker_age_s = -0.5, "max_marker_age_s"),
     ];
     for (edit, key) in cases {
         let mut s = EpisodeSettings::default();

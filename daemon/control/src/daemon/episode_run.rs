@@ -24,8 +24,6 @@ use crate::wire;
 /// How long the planner may take for one motion (the first Opt-DMP plan of a method is the
 /// longest: a few seconds in a debug build).
 const PLAN_TIMEOUT_NS: u64 = 60_000_000_000;
-/// How long perception may take to have the settled frames.
-const SETTLED_TIMEOUT_NS: u64 = 10_000_000_000;
 /// Between two settled requests while perception has not enough frames yet.
 const SETTLED_RETRY_NS: u64 = 50_000_000;
 /// A motion may run this much longer than its duration before the episode gives up on it.
@@ -481,7 +479,8 @@ impl Daemon {
         }
     }
 
-    /// Perception's frames and metrics into the recording, and its periodic flush.
+    /// Perception's frames and metrics into the recording, and its periodic flush; each valid
+    /// marker frame's arrival to the [`bilbo_episode::MarkerWatch`].
     pub(super) fn record_perception(&mut self, now: u64) {
         if let Some(sub) = &self.metrics_sub {
             while let Ok(Some(m)) = sub.receive() {
@@ -496,6 +495,11 @@ impl Daemon {
         if let Some(sub) = &self.markers_sub {
             while let Ok(Some(f)) = sub.receive() {
                 let f = *f.payload();
+                if f.validate().is_ok()
+                    && let Some(source) = bilbo_shm_types::MarkerSource::from_code(f.source)
+                {
+                    self.marker_watch.frame(now, source.name());
+                }
                 if let Some(rec) = &mut self.recorder {
                     rec.markers(&f);
                 }
@@ -528,7 +532,7 @@ impl Daemon {
                         pending: None,
                         since_ns: *until_ns,
                         next_try_ns: now,
-                        deadline_ns: now + SETTLED_TIMEOUT_NS,
+                        deadline_ns: now + self.options.config.episode.settled_timeout_ns(),
                     };
                 }
                 None
@@ -543,6 +547,16 @@ impl Daemon {
                     return Some((
                         EpisodePhase::Aborted,
                         "perception gave no settled metrics in time".into(),
+                    ));
+                }
+                // Without new frames there is nothing to measure: end now, naming the source.
+                if let Err(quiet) = self.marker_watch.check(now, *since_ns) {
+                    let msg = quiet.to_string();
+                    tracing::error!("{msg}");
+                    self.publish_event(EventKind::Fault, run.id, &msg, now);
+                    return Some((
+                        EpisodePhase::Aborted,
+                        format!("perception cannot measure: {msg}"),
                     ));
                 }
                 if let Some(p) = pending.as_ref() {
