@@ -2,11 +2,11 @@
 //!
 //! Without this bound, a mocap source that dies or freezes shows only when perception cannot
 //! answer the settled-metrics request, after `episode.settled_timeout_s`. The supervisor tells
-//! the watch when each marker frame arrives and asks it, while measuring, whether the newest
-//! frame is older than `episode.max_marker_age_s`. The age is measured from the supervisor's own
-//! receive time, not the frame's `t_ns`: a replay may stamp frames with the time in its
-//! recording, and a replay that stops is as quiet as a live stream that does. Pure: time is a
-//! parameter.
+//! the watch when each marker frame arrives and asks it, while measuring, whether the source
+//! has sent no frame for longer than `episode.max_marker_age_s` (counted at most from the
+//! measurement's start). Ages are measured from the supervisor's own receive time, not the
+//! frame's `t_ns`: a replay may stamp frames with the time in its recording, and a replay that
+//! stops is as quiet as a live stream that does. Pure: time is a parameter.
 
 /// The newest marker frame the supervisor received.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,23 +67,24 @@ impl MarkerWatch {
         });
     }
 
-    /// Checks the bound at `now_ns` for a measurement that began at `since_ns`. With no frame
-    /// ever received, the age counts from `since_ns`, so a stack without a mocap source fails
-    /// after the bound, not at once.
+    /// Checks the bound at `now_ns` for a measurement that began at `since_ns`. The silence
+    /// counts from the newest frame or from `since_ns`, whichever is later: a source that
+    /// stopped before the measurement (or was restarted just before it and has not delivered
+    /// yet) is given the bound to deliver, from the measurement's start, not failed at once.
     ///
     /// # Errors
-    /// [`QuietMocap`] when the newest frame (or the measurement, if there is none) is older
-    /// than the bound.
+    /// [`QuietMocap`] when no frame arrived for longer than the bound, counted so; its
+    /// `age_ns` is the newest frame's true age (or the time since `since_ns` if none ever
+    /// arrived).
     pub fn check(&self, now_ns: u64, since_ns: u64) -> Result<(), QuietMocap> {
         let (from, source) = match self.newest {
             Some(n) => (n.received_ns, Some(n.source)),
             None => (since_ns, None),
         };
-        let age_ns = now_ns.saturating_sub(from);
-        if age_ns > self.max_age_ns {
+        if now_ns.saturating_sub(from.max(since_ns)) > self.max_age_ns {
             return Err(QuietMocap {
                 source,
-                age_ns,
+                age_ns: now_ns.saturating_sub(from),
                 max_age_ns: self.max_age_ns,
             });
         }
@@ -127,6 +128,21 @@ mod tests {
         assert_eq!(w.check(last + 2_100 * MS, last), Ok(()));
         let e = w.check(last + 3_000 * MS, last).unwrap_err();
         assert_eq!(e.source, Some("natnet"));
+    }
+
+    #[test]
+    fn a_measurement_gives_a_source_that_went_quiet_before_it_the_bound_to_deliver() {
+        let mut w = MarkerWatch::new(500 * MS);
+        w.frame(1_000 * MS, "sim");
+        // Measuring from 3 s: the newest frame is 2 s old, but the bound counts from 3 s.
+        assert_eq!(w.check(3_000 * MS, 3_000 * MS), Ok(()));
+        assert_eq!(w.check(3_500 * MS, 3_000 * MS), Ok(()));
+        let e = w.check(3_501 * MS, 3_000 * MS).unwrap_err();
+        // The reported age is the newest frame's own.
+        assert_eq!((e.source, e.age_ns), (Some("sim"), 2_501 * MS));
+        // A restarted source delivering within the bound keeps the measurement going.
+        w.frame(3_300 * MS, "sim");
+        assert_eq!(w.check(3_700 * MS, 3_000 * MS), Ok(()));
     }
 
     #[test]

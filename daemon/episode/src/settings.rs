@@ -62,9 +62,10 @@ pub struct EpisodeSettings {
     /// How long a measurement may wait for perception's settled metrics (s) before the episode
     /// is aborted.
     pub settled_timeout_s: f64,
-    /// How old the newest marker frame may be while an episode measures (s): older, the mocap
-    /// source has gone quiet and the episode is aborted at once, with an event naming the
-    /// source, instead of waiting out `settled_timeout_s`. The default, 0.5 s, is 60 frame
+    /// How long the mocap source may send no marker frame while an episode measures (s,
+    /// counted at most from the measurement's start): longer, it has gone quiet and the episode
+    /// is aborted, with an event naming the source, instead of waiting out
+    /// `settled_timeout_s`. The default, 0.5 s, is 60 frame
     /// periods at 120 Hz (the rate BILBO's recordings have): no jitter of a live stream comes
     /// near it, and it is half the default settle time.
     pub max_marker_age_s: f64,

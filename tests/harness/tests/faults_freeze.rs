@@ -146,9 +146,9 @@ fn sigstop_of_perception_is_a_lost_perception_and_sigcont_moves_nothing() {
 }
 
 /// The mocap source frozen mid-refinement: like its death, the motion is not stopped for it
-/// (it has no safety role and no bound of its own in the daemon); the next measurement finds no
-/// frame newer than the motion, and the episode is aborted when the settled metrics do not come
-/// in time. Thawed, it is taken up again: the next episode measures.
+/// (it has no safety role); when the episode measures, no marker frame arrives within
+/// `episode.max_marker_age_s`, a fault event names the source and the episode is aborted.
+/// Thawed, it is taken up again: the next episode measures.
 #[test]
 fn sigstop_of_the_mocap_source_fails_the_next_measurement_and_sigcont_recovers_it() {
     let t0 = Instant::now();
@@ -160,11 +160,12 @@ fn sigstop_of_the_mocap_source_fails_the_next_measurement_and_sigcont_recovers_i
     let finished = f.wait_event("the motion to finish", id, |e| {
         events::kind(e) == EventKind::ActionFinished
     });
-    let no_metrics = "perception gave no settled metrics in time";
-    let end = assert_aborted(&mut f, id, no_metrics);
+    let quiet = "the mocap source 'sim': no marker frame for";
+    let end = assert_aborted(&mut f, id, "perception cannot measure");
+    assert!(events::text(&end).contains(quiet), "{}", events::text(&end));
     eprintln!(
-        "  the episode ended {:.3} s after the motion (settle time, then the settled request's \
-         timeout)",
+        "  the episode ended {:.3} s after the motion (the settle time, then \
+         episode.max_marker_age_s without a marker frame)",
         end.t_ns.saturating_sub(finished.t_ns) as f64 / 1e9
     );
     let st = f.wait_clear();
@@ -182,8 +183,8 @@ fn sigstop_of_the_mocap_source_fails_the_next_measurement_and_sigcont_recovers_i
         Expect {
             outcome: Some(OutcomeResult::Aborted),
             complete: true,
-            reason: no_metrics,
-            fault: None,
+            reason: quiet,
+            fault: Some(quiet),
         },
     );
     let (ended, leftovers) = f.finish();

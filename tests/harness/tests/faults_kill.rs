@@ -143,16 +143,16 @@ fn kill_9_of_perception_at_each_point_of_an_episode() {
     heartbeat_peer(Peer::Perception, "perception lost");
 }
 
-/// The mocap source killed: it has no role in a motion's safety and no bound of its own, so a
-/// motion runs to its end; the loss shows at the next measurement — perception has no frame
-/// newer than the motion, the settled request is not answered in time and the episode is
-/// aborted with that reason.
+/// The mocap source killed: it has no role in a motion's safety, so a motion runs to its end;
+/// the loss shows when the episode next measures — no marker frame arrives within
+/// `episode.max_marker_age_s`, a fault event names the source and the episode is aborted (not
+/// after the settled-metrics timeout).
 #[test]
 fn kill_9_of_the_mocap_source_at_each_point_of_an_episode() {
     let t0 = Instant::now();
     let mut f = FullStack::start(&[]);
-    let no_metrics = "perception gave no settled metrics in time";
-    let mut expect: Vec<(u64, String)> = Vec::new();
+    let quiet = "the mocap source 'sim': no marker frame for";
+    let mut expect: Vec<(u64, String, Option<&str>)> = Vec::new();
     for point in Point::ALL {
         let at = reach(&mut f, point);
         eprintln!("sim-mocap: kill -9 at {}", point.name());
@@ -163,7 +163,7 @@ fn kill_9_of_the_mocap_source_at_each_point_of_an_episode() {
         };
         if point == Point::MidStop {
             assert_aborted(&mut f, id, "aborted by the operator");
-            expect.push((id, "aborted by the operator".into()));
+            expect.push((id, "aborted by the operator".into(), None));
         } else {
             if point.episode_running() {
                 // The motion is not stopped for it: it finishes.
@@ -171,20 +171,24 @@ fn kill_9_of_the_mocap_source_at_each_point_of_an_episode() {
                     events::kind(e) == EventKind::ActionFinished
                 });
             }
-            assert_aborted(&mut f, id, no_metrics);
-            expect.push((id, no_metrics.into()));
+            let end = assert_aborted(&mut f, id, "perception cannot measure");
+            assert!(events::text(&end).contains(quiet), "{}", events::text(&end));
+            f.wait_event("the fault naming the source", id, |e| {
+                events::kind(e) == EventKind::Fault && events::text(e).contains(quiet)
+            });
+            expect.push((id, quiet.into(), Some(quiet)));
         }
         assert_daemon_reports(&mut f, &at.status);
         f.restart(Peer::Mocap);
     }
-    for (id, reason) in &expect {
+    for (id, reason, fault) in &expect {
         check_recording(
             &f.finished_recording(*id),
             Expect {
                 outcome: Some(OutcomeResult::Aborted),
                 complete: true,
                 reason,
-                fault: None,
+                fault: *fault,
             },
         );
     }
