@@ -24,8 +24,6 @@ use crate::protocol::Cell;
 
 /// Between two settled requests while perception has too few frames (the daemon's).
 const SETTLED_RETRY_S: f64 = 0.05;
-/// How long perception may take to have the settled frames (the daemon's).
-const SETTLED_TIMEOUT_S: f64 = 10.0;
 /// The arms rest this long before the episode starts, so the bag has been seen at rest.
 const REST_BEFORE_S: f64 = 1.0;
 
@@ -124,7 +122,7 @@ pub fn run_episode(
             settings.settled_frames,
             since_ns,
             SETTLED_RETRY_S,
-            SETTLED_TIMEOUT_S,
+            settings.settled_timeout_s,
         ) {
             Ok(m) => m,
             Err(e) => {
