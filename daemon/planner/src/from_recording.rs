@@ -91,13 +91,13 @@ pub fn joint_demos_from_path(
     let tool = Tool::franka_hand();
     let (mut solved, mut fit) = (solve_both(path, config, &limits, &tool), None);
     let mut fitted_path = None;
-    if let Err(PlanError::Kinematics { arm, source }) = &solved
-        && config.ik.workspace_fit
-        && matches!(
-            source,
-            KinematicsError::Unreachable { .. } | KinematicsError::TooFast { .. }
-        )
-    {
+    let first_failure = match &solved {
+        Err(PlanError::Kinematics { arm, source }) if config.ik.workspace_fit => {
+            failed_sample(source).map(|i| (*arm, source.clone(), i))
+        }
+        _ => None,
+    };
+    if let Some((arm, source, index)) = first_failure {
         let frames = config.demonstration.frames.resolve()?;
         let problem = FitProblem {
             path,
@@ -107,16 +107,22 @@ pub fn joint_demos_from_path(
             shoulder_height_m: config.demonstration.reach.shoulder_height_m,
         };
         let reason = format!("as recorded, the {arm} arm cannot follow it: {source}");
-        let failed_at = match source {
-            KinematicsError::Unreachable { index, .. } | KinematicsError::TooFast { index, .. } => {
-                vec![*index]
+        // The fit checks samples at 15 Hz plus every sample the IK has failed at; a fitted
+        // take that fails at another sample is fitted again with that sample too.
+        let mut failed_at = vec![index];
+        for _ in 0..FIT_ATTEMPTS {
+            let (moved, applied) = problem.fit(&reason, &failed_at)?;
+            solved = solve_both(&moved, config, &limits, &tool);
+            fit = Some(applied);
+            fitted_path = Some(moved);
+            match &solved {
+                Err(PlanError::Kinematics { source, .. }) => match failed_sample(source) {
+                    Some(i) if !failed_at.contains(&i) => failed_at.push(i),
+                    _ => break,
+                },
+                _ => break,
             }
-            _ => Vec::new(),
-        };
-        let (moved, applied) = problem.fit(&reason, &failed_at)?;
-        solved = solve_both(&moved, config, &limits, &tool);
-        fit = Some(applied);
-        fitted_path = Some(moved);
+        }
     }
     let [(left, left_sol), (right, right_sol)] = solved?;
     let path = fitted_path.as_ref().unwrap_or(path);
@@ -145,6 +151,20 @@ pub fn joint_demos_from_path(
         right: demo(right)?,
         hand_distance_fraction: path.hand_distance_fraction.clone(),
     })
+}
+
+/// How often a take is fitted again when the fitted take fails at a sample the fit did not
+/// check.
+const FIT_ATTEMPTS: usize = 4;
+
+/// The sample a path-IK failure is at, if it is one the workspace fit can act on.
+fn failed_sample(e: &KinematicsError) -> Option<usize> {
+    match e {
+        KinematicsError::Unreachable { index, .. } | KinematicsError::TooFast { index, .. } => {
+            Some(*index)
+        }
+        _ => None,
+    }
 }
 
 /// Each arm's joint path (both arms on two cores), with its largest step and DLS sample count.

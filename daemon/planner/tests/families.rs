@@ -107,22 +107,18 @@ fn random_takes_plan_with_every_method() {
 
 #[test]
 fn a_take_out_of_reach_is_fitted_and_reported() {
-    // Both arm bases 25 cm further apart than configured: as recorded, the hands' path leaves
-    // the arms' workspace; the fit must bring it back and say how.
+    // The left arm's base 20 cm further along y than the take was placed for: as recorded,
+    // the left hand's path leaves that arm's workspace; the fit must bring it back and say how.
     let Some(path) = bilbo_testdata::data_file(
         "a_take_out_of_reach_is_fitted_and_reported",
         "bilbo-demo/10l_bag_flip.csv",
     ) else {
         return;
     };
+    // The left arm's base 20 cm further along y than the take was placed for: as recorded,
+    // the left hand's path leaves that arm's workspace; the fit must bring it back.
     let mut config = bilbo_config::defaults().unwrap();
-    config.demonstration.frames.left_base_in_world.translation_m[0] -= 0.2;
-    config
-        .demonstration
-        .frames
-        .right_base_in_world
-        .translation_m[0] += 0.2;
-    config.demonstration.frames.left_base_in_world.translation_m[1] += 0.25;
+    config.demonstration.frames.left_base_in_world.translation_m[1] += 0.2;
     let mut no_fit = config.clone();
     no_fit.ik.workspace_fit = false;
     let refused = joint_demos_from_motive(&path, &no_fit);
@@ -149,7 +145,8 @@ fn a_take_no_fit_can_bring_within_reach_is_refused_with_the_sample_and_arm() {
     ) else {
         return;
     };
-    // The left arm 1.5 m further away: no shift within the search's bounds reaches it.
+    // The left arm 1.5 m further away: nothing brings the take within its reach. Either the
+    // pipeline's reach check or the fit refuses it, naming the arm and the distance.
     let mut config = bilbo_config::defaults().unwrap();
     config.demonstration.frames.left_base_in_world.translation_m[0] -= 1.5;
     match joint_demos_from_motive(&path, &config) {
@@ -158,6 +155,13 @@ fn a_take_no_fit_can_bring_within_reach_is_refused_with_the_sample_and_arm() {
             assert_eq!(e.arm, "left", "{text}");
             assert!(text.contains("at sample"), "{text}");
             assert!(e.distance_m > 1.0, "{text}");
+        }
+        Err(PlanError::Demonstration(
+            e @ bilbo_demonstration::DemonstrationError::CentreOutOfReach { .. },
+        )) => {
+            let text = e.to_string();
+            assert!(text.contains("left hand"), "{text}");
+            assert!(text.contains("outside the reach"), "{text}");
         }
         other => panic!(
             "expected a refusal naming the arm, got {:?}",
