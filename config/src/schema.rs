@@ -102,6 +102,12 @@ pub struct IkConfig {
     /// Fit a take that leaves either arm's workspace into it (translate, turn about the
     /// vertical, scale), reported in `plan.json` as `demonstration.fit`.
     pub workspace_fit: bool,
+    /// Try the sample-by-sample path IK first (the joint demonstrations the surrogate bag and
+    /// the recorded experiment figures were calibrated with) and choose the configuration for
+    /// the whole path only where it fails; false: always the whole-path choice.
+    pub local_first: bool,
+    /// The sample-by-sample IK's speed bound (rad/s of demonstration time).
+    pub local_max_joint_velocity: f64,
 }
 
 /// Perception settings.

@@ -161,6 +161,7 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "a whole number from 8 to 2000",
     )?;
     positive(c.ik.knot_rate_hz, "ik.knot_rate_hz")?;
+    positive(c.ik.local_max_joint_velocity, "ik.local_max_joint_velocity")?;
     for (key, seed) in [
         ("ik.seed_left", &c.ik.seed_left),
         ("ik.seed_right", &c.ik.seed_right),

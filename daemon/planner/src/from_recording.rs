@@ -9,6 +9,7 @@ use std::time::Instant;
 use bilbo_config::BilboConfig;
 use bilbo_demonstration::{BimanualHandPath, Pipeline};
 use bilbo_kinematics::global_path_ik::{GlobalPathIkConfig, solve_path_global};
+use bilbo_kinematics::path_ik::{PathIkConfig, best_solution, solve_path};
 use bilbo_kinematics::{JointLimits as IkLimits, KinematicsError, Tool};
 use bilbo_mocap::{RigidBodyOptions, RigidBodyRecording, read_motive_csv};
 use bilbo_trajectory::{JointDemo, Joints};
@@ -176,6 +177,11 @@ fn solve_both(
     tool: &Tool,
 ) -> Result<[(Vec<Joints>, (f64, usize)); 2], PlanError> {
     let solve = |arm: &'static str, poses: &[nalgebra::Isometry3<f64>], limits, seed: &Joints| {
+        if config.ik.local_first
+            && let Some(sol) = solve_local(poses, path.rate_hz, seed, tool, limits, config)
+        {
+            return Ok((sol.joints, (sol.largest_step, sol.dls_samples.len())));
+        }
         let mut ik = GlobalPathIkConfig::new(config.ik.max_joint_velocity, *seed);
         ik.q7_grid = config.ik.q7_grid;
         ik.knot_rate_hz = config.ik.knot_rate_hz;
@@ -189,4 +195,20 @@ fn solve_both(
         || solve("right", &path.right, &limits[1], &config.ik.seed_right),
     );
     Ok([left?, right?])
+}
+
+/// The sample-by-sample path IK from the best start near the seed, or `None` where it fails
+/// (the whole-path choice then takes over).
+fn solve_local(
+    poses: &[nalgebra::Isometry3<f64>],
+    rate_hz: f64,
+    seed: &Joints,
+    tool: &Tool,
+    limits: &IkLimits,
+    config: &BilboConfig,
+) -> Option<bilbo_kinematics::path_ik::PathIkSolution> {
+    let mut ik = PathIkConfig::new(config.ik.local_max_joint_velocity / rate_hz, *seed);
+    ik.singularity_weight = config.ik.singularity_weight;
+    let q0 = best_solution(poses.first()?, seed, tool, limits, &ik, 64).ok()?;
+    solve_path(poses, &q0, tool, limits, &ik).ok()
 }

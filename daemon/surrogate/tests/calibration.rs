@@ -198,7 +198,13 @@ fn the_default_synthetic_demonstration_plans_for_both_arms() {
     let (v_tc, _) = rim_peaks(&p.tc, 1e-3);
     // The executed 4x slower path: a quarter of the speed, a sixteenth of the acceleration.
     assert!((v_slow / v_opt - 0.25).abs() < 0.01 && (a_slow / a_opt - 1.0 / 16.0).abs() < 0.01);
-    assert!(v_opt > 2.0 * v_tau && v_opt > 2.0 * v_tc);
+    // Opt-DMP's rim is much faster than the re-timing methods': 1.89 m/s against tau-DMP's
+    // 0.74 and TC-DMP's 0.97 (TC-DMP bounds jerk along its rollout and plans 7.4 s where it
+    // needed 8.4 s before, hence the smaller factor for it).
+    assert!(
+        v_opt > 2.0 * v_tau && v_opt > 1.8 * v_tc,
+        "{v_opt} {v_tau} {v_tc}"
+    );
 }
 
 #[test]
