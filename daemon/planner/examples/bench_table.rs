@@ -128,7 +128,7 @@ fn main() {
     if let Some(rec) = bilbo_testdata::data_file("bench_table", "bilbo-demo/10l_bag_flip.csv") {
         let config = bilbo_config::defaults().expect("defaults");
         rows.push((
-            "recording -> both arms' joint demos (read, process, global path IK)",
+            "recording -> both arms' joint demos (read, process, path IK)",
             median_ms(repeats, || {
                 bilbo_planner::joint_demos_from_motive(&rec, &config).expect("real recording");
             }),
