@@ -286,8 +286,6 @@ enum Kind {
 /// The per-τ matrices shared by all joints, in whitened coordinates z (u = T z).
 struct Problem {
     tau: f64,
-    /// Number of basis functions (the QP's dimension).
-    kernels: usize,
     /// T.
     whiten: DMatrix<f64>,
     /// (Po T)ᵀ: maps objective targets to −q_z.
@@ -432,7 +430,6 @@ impl Problem {
         };
         Problem {
             tau,
-            kernels: n,
             whiten,
             objective_t,
             objective: po,
@@ -700,9 +697,8 @@ impl Problem {
                     let shift = if kind == Kind::Position { offset } else { 0.0 };
                     for upper in [true, false] {
                         let excess = |k: usize| bounds.excess(kind, values[k] + shift, upper);
-                        let gap = (mat.nrows() / (2 * self.kernels)).max(1);
-                        for k in peaks_of_runs(mat.nrows(), gap, |k| excess(k) + NEAR_ACTIVE) {
-                            violated |= excess(k) > 0.0;
+                        for k in worst_of_runs(mat.nrows(), excess) {
+                            violated = true;
                             if seen.insert((kind, k, upper)) {
                                 let r: Vec<f64> = mat.row(k).iter().copied().collect();
                                 rows.push(bounds.row(kind, &r, upper, offset));
@@ -752,15 +748,11 @@ impl Problem {
                                 bounds.excess(kind, values[p], upper)
                             }
                         };
-                        let gap = (len / (2 * self.kernels)).max(1);
-                        for p in peaks_of_runs(len, gap, |p| excess(p) + NEAR_ACTIVE) {
-                            let real = excess(p) > 0.0;
-                            violated |= real;
+                        for p in worst_of_runs(len, excess) {
+                            violated = true;
                             // A curve cut is re-linearised while it is violated; any other row
                             // is added once.
-                            let fresh = seen.insert((kind, p, upper));
-                            let recut = kind == Kind::Velocity && real;
-                            if !(fresh || recut) {
+                            if !seen.insert((kind, p, upper)) && kind != Kind::Velocity {
                                 continue;
                             }
                             let r = difference_row(positions, kind, p);
@@ -914,56 +906,7 @@ fn difference_row(positions: &DMatrix<f64>, kind: Kind, p: usize) -> Vec<f64> {
     out
 }
 
-/// The samples to add from each maximal run of positive excess: its worst sample, and up to
-/// `PEAKS_PER_RUN − 1` further local maxima of the excess at least `gap` samples from the ones
-/// taken. A long run usually has several active points at the optimum (the basis can bend
-/// only once per kernel width); taking them in one round instead of one per round halves the
-/// constraint-generation rounds, and each round is a full interior-point solve.
-fn peaks_of_runs(len: usize, gap: usize, excess: impl Fn(usize) -> f64) -> Vec<usize> {
-    let mut out = Vec::new();
-    let mut k = 0;
-    while k < len {
-        if excess(k) <= 0.0 {
-            k += 1;
-            continue;
-        }
-        let start = k;
-        while k < len && excess(k) > 0.0 {
-            k += 1;
-        }
-        let run: Vec<(usize, f64)> = (start..k).map(|i| (i, excess(i))).collect();
-        let mut peaks: Vec<(usize, f64)> = run
-            .iter()
-            .enumerate()
-            .filter(|(r, (_, e))| {
-                (*r == 0 || run[r - 1].1 <= *e) && (r + 1 == run.len() || run[r + 1].1 <= *e)
-            })
-            .map(|(_, p)| *p)
-            .collect();
-        peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mut taken: Vec<usize> = Vec::new();
-        for (i, _) in peaks {
-            if taken.len() == PEAKS_PER_RUN {
-                break;
-            }
-            if taken.iter().all(|&t| t.abs_diff(i) >= gap) {
-                taken.push(i);
-            }
-        }
-        out.extend(taken);
-    }
-    out
-}
-
-/// Rows added per run of violations and round (see [`peaks_of_runs`]).
-const PEAKS_PER_RUN: usize = 3;
-/// Samples within this relative distance of a limit count as "about to be violated" once
-/// anything is violated: their rows join the same round. At the optimum the active rows sit in
-/// clusters, and the samples next to an active one are the next round's violations otherwise.
-const NEAR_ACTIVE: f64 = 0.02;
-
 /// Indices of the worst sample in each maximal run of samples with positive excess.
-#[cfg(test)]
 fn worst_of_runs(len: usize, excess: impl Fn(usize) -> f64) -> Vec<usize> {
     let mut out = Vec::new();
     let mut best: Option<(usize, f64)> = None;
