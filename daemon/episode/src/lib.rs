@@ -13,6 +13,7 @@
 //! timeouts in [`EpisodeSettings`] are for the supervisor, which owns time.
 
 pub mod decision;
+pub mod engine;
 pub mod episode;
 pub mod error;
 pub mod marker_watch;
@@ -21,6 +22,10 @@ pub mod observation;
 pub mod settings;
 
 pub use decision::{Action, DecisionRecord, Outcome, RangeEnd, Reason, Step};
+pub use engine::{
+    EndKind, EngineCommand, EngineEvent, EnginePhase, EngineTiming, Ending, EpisodeEngine, Notice,
+    PlanOrder, SettledMetrics,
+};
 pub use episode::Episode;
 pub use error::{EpisodeError, ObservationError};
 pub use marker_watch::{MarkerWatch, QuietMocap};

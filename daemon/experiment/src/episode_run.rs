@@ -1,29 +1,31 @@
-//! One episode of the protocol, run the way the control daemon runs it (its `episode_run`), in
-//! simulated time on the [`OfflineStack`].
+//! One episode of the protocol in simulated time: the episode engine
+//! ([`bilbo_episode::EpisodeEngine`], the sequence the control daemon runs too) adapted to the
+//! [`OfflineStack`].
 //!
-//! The sequence per decision is the daemon's: measure the settled bag (perception's answer for
-//! `episode.settled_frames` frames since the motion settled), decide ([`Episode::decide`]), ask
-//! the planner for the action's motion from where the arms are ([`PlannerService::plan`], the
-//! same verified motion `bilbo-planner` publishes), hold `control.start_delay_ms`, stream it at
-//! 1 kHz, hold `episode.settle_time_s`, measure again. The gripper distance the decision uses is
-//! FK of the commanded joints clamped to the bag's range, as in the daemon.
+//! The adapter answers the engine's commands the way the daemon's processes do: a settled
+//! measurement is perception's answer for frames since the settle ended; a plan is the
+//! planner's verified motion ([`PlannerService::plan`], what `bilbo-planner` publishes), held
+//! `control.start_delay_ms` and then streamed at 1 kHz. Between commands the simulated clock
+//! jumps to the engine's next wake-up. The gripper distance is FK of the commanded joints.
 
+use std::collections::VecDeque;
 use std::sync::Mutex;
 
 use bilbo_config::BilboConfig;
-use bilbo_episode::{Action, DecisionRecord, Episode, Observation, Outcome, Reason, Step};
+use bilbo_episode::{
+    DecisionRecord, EndKind, EngineCommand, EngineEvent, EngineTiming, EpisodeEngine, Notice,
+    SettledMetrics,
+};
 use bilbo_planner::GripperFrames;
-use bilbo_planner_service::codes::method_code;
+use bilbo_planner_service::codes::{method_code, plan_request};
 use bilbo_planner_service::{PlannerService, check_request};
-use bilbo_shm_types::{BagMetricsMsg, MethodCode, Metric, Name, PlanKind, PlanRequest};
+use bilbo_shm_types::{BagMetricsMsg, Metric, Name, SettledStatus};
 use serde::Serialize;
 
 use crate::error::ExperimentError;
 use crate::offline_stack::{FrameCounts, OfflineStack};
 use crate::protocol::Cell;
 
-/// Between two settled requests while perception has too few frames (the daemon's).
-const SETTLED_RETRY_S: f64 = 0.05;
 /// The arms rest this long before the episode starts, so the bag has been seen at rest.
 const REST_BEFORE_S: f64 = 1.0;
 
@@ -104,97 +106,113 @@ pub fn run_episode(
         .map_err(|e| ExperimentError::Setup(format!("bag name {:?}: {e}", profile.name)))?;
     let frames = GripperFrames::from_config(config)
         .map_err(|e| ExperimentError::Setup(format!("gripper frames: {e}")))?;
-    let mut episode = Episode::new(cell.experiment.mode(), &config.episode, range)
-        .map_err(|e| ExperimentError::Episode(e.to_string()))?;
+    let settings = &config.episode;
+    let timing = EngineTiming::from_settings(settings);
     let start = [config.arms.left.start_q, config.arms.right.start_q];
     let mut stack = OfflineStack::new(config, profile, cell.state, seed, start)?;
     stack.hold(REST_BEFORE_S);
     let began_s = stack.elapsed_s();
+    let mut engine = EpisodeEngine::new(
+        cell.experiment.mode(),
+        settings,
+        range,
+        timing,
+        stack.now_ns(),
+    )
+    .map_err(|e| ExperimentError::Episode(e.to_string()))?;
+    let fling_method = method_code(cell.method);
 
-    let settings = &config.episode;
     let mut observations = Vec::new();
-    let mut opened_after = None;
-    let mut since_ns = stack.now_ns();
-    let mut request_id = 0;
-    let mut aborted: Option<String> = None;
-    loop {
-        let metrics = match stack.wait_settled(
-            settings.settled_frames,
-            since_ns,
-            SETTLED_RETRY_S,
-            settings.settled_timeout_s,
-        ) {
-            Ok(m) => m,
-            Err(e) => {
-                aborted = Some(e.to_string());
-                break;
+    // Each event with the simulated time it happened at, handled in order.
+    let mut events: VecDeque<(u64, EngineEvent)> = VecDeque::new();
+    let ending = loop {
+        let (at, event) = events.pop_front().unwrap_or((
+            stack.now_ns(),
+            EngineEvent::Tick {
+                arms_streaming: false,
+            },
+        ));
+        let mut ended = None;
+        for command in engine.handle(at, event) {
+            match command {
+                EngineCommand::MeasureSettled { since_ns } => {
+                    let reply = stack.settled(settings.settled_frames, since_ns);
+                    let event = match reply.validate().and_then(|()| reply.status()) {
+                        Ok(SettledStatus::Ready) => {
+                            let q = stack.q();
+                            let distance = frames.distance_m(&q[0], &q[1]);
+                            EngineEvent::Settled(settled_metrics(&reply.metrics, distance))
+                        }
+                        _ => EngineEvent::SettledNotReady,
+                    };
+                    events.push_back((stack.now_ns(), event));
+                }
+                EngineCommand::Plan(order) => {
+                    let request = plan_request(&order, fling_method, stack.q(), name);
+                    let motion = check_request(&request, config).and_then(|checked| {
+                        // A poisoned lock only means another episode's thread panicked
+                        // mid-plan; the service's state (the kept flings) is still consistent.
+                        let mut service = planner.lock().unwrap_or_else(|p| p.into_inner());
+                        service.plan(&checked)
+                    });
+                    match motion {
+                        Ok(motion) => {
+                            let m = motion.motion();
+                            stack.hold(config.control.start_delay_ms as f64 * 1e-3);
+                            let started = stack.now_ns();
+                            for (l, r) in m.left.iter().zip(&m.right).skip(1) {
+                                stack.tick([*l, *r]);
+                            }
+                            events.push_back((
+                                started,
+                                EngineEvent::MotionStarted {
+                                    request_id: order.request_id,
+                                    plan_id: order.request_id,
+                                    duration_ns: stack.now_ns() - started,
+                                },
+                            ));
+                            events.push_back((stack.now_ns(), EngineEvent::MotionFinished));
+                        }
+                        Err(e) => events.push_back((
+                            stack.now_ns(),
+                            EngineEvent::PlanFailed {
+                                request_id: order.request_id,
+                                reason: e.to_string(),
+                            },
+                        )),
+                    }
+                }
+                EngineCommand::Notify(Notice::Decided(record)) => {
+                    observations.push(observation_point(&record, &stack, began_s));
+                }
+                EngineCommand::Notify(_) => {}
+                EngineCommand::End(ending) => ended = Some(ending),
             }
-        };
-        let q = stack.q();
-        let distance = frames.distance_m(&q[0], &q[1]).clamp(range.0, range.1);
-        let obs = observation(&metrics, distance);
-        let bag = stack.bag_state();
-        observations.push(ObservationPoint {
-            actions_before: episode.actions_done(),
-            area_ratio: obs.area_ratio,
-            volume_ratio: obs.volume_ratio,
-            elongation: obs.elongation,
-            gripper_distance_m: distance,
-            surrogate_openness: bag.openness,
-            surrogate_crumple: bag.crumple,
-            t_s: stack.elapsed_s() - began_s,
-        });
-        let open = obs
-            .area_ratio
-            .is_some_and(|a| a >= settings.open_area_ratio)
-            && obs
-                .volume_ratio
-                .is_some_and(|v| v >= settings.open_volume_ratio);
-        if open && opened_after.is_none() {
-            opened_after = Some(episode.actions_done());
         }
-        let (action, reason) = match episode.decide(&obs) {
-            Step::Done(_) => break,
-            Step::Act { action, reason } => (action, reason),
-        };
-        request_id += 1;
-        let (kind, method, step_m) = match action {
-            Action::Fling => (PlanKind::DynamicPrimitive, method_code(cell.method), 0.0),
-            Action::Refine { delta_m } => (PlanKind::RefinementStep, MethodCode::Linear, delta_m),
-        };
-        let request = PlanRequest::new(request_id, kind, method, step_m, q, name);
-        let motion = check_request(&request, config).and_then(|checked| {
-            // A poisoned lock only means another episode's thread panicked mid-plan; the
-            // service's state (the kept flings) is still consistent, so go on with it.
-            let mut service = planner.lock().unwrap_or_else(|p| p.into_inner());
-            service.plan(&checked)
-        });
-        let motion = match motion {
-            Ok(m) => m,
-            Err(e) => {
-                let what = if matches!(reason, Reason::Reversal) {
-                    "the reversal"
-                } else {
-                    "the action"
-                };
-                aborted = Some(format!("{what} {action:?} could not be planned: {e}"));
-                break;
-            }
-        };
-        let m = motion.motion();
-        stack.hold(config.control.start_delay_ms as f64 * 1e-3);
-        for (l, r) in m.left.iter().zip(&m.right).skip(1) {
-            stack.tick([*l, *r]);
+        if let Some(ending) = ended {
+            break ending;
         }
-        stack.hold(settings.settle_time_s);
-        since_ns = stack.now_ns();
-    }
-
-    let decisions = episode.decisions().to_vec();
-    let (outcome, succeeded) = match (&aborted, episode.outcome()) {
-        (Some(_), _) | (None, None) => ("aborted".to_owned(), false),
-        (None, Some(o)) => (o.name().to_owned(), Outcome::succeeded(o)),
+        if events.is_empty()
+            && let Some(wake) = engine.next_wakeup_ns()
+        {
+            stack.hold_until(wake);
+        }
     };
+
+    let decisions = engine.decisions().to_vec();
+    let (outcome, succeeded, error) = match ending.kind {
+        EndKind::Aborted => ("aborted".to_owned(), false, Some(ending.reason)),
+        EndKind::Succeeded | EndKind::Failed => {
+            (ending.reason, ending.kind == EndKind::Succeeded, None)
+        }
+    };
+    let opened_after = observations
+        .iter()
+        .find(|o| {
+            o.area_ratio.is_some_and(|a| a >= settings.open_area_ratio)
+                && o.volume_ratio.is_some_and(|v| v >= settings.open_volume_ratio)
+        })
+        .map(|o| o.actions_before);
     let final_delta_elongation = observations
         .last()
         .and_then(|o| o.elongation)
@@ -204,8 +222,8 @@ pub fn run_episode(
         .filter(|d| {
             matches!(
                 d.step,
-                Step::Act {
-                    action: Action::Fling,
+                bilbo_episode::Step::Act {
+                    action: bilbo_episode::Action::Fling,
                     ..
                 }
             )
@@ -217,8 +235,8 @@ pub fn run_episode(
         seed,
         outcome,
         succeeded,
-        error: aborted,
-        actions: episode.actions_done(),
+        error,
+        actions: engine.actions_done(),
         flings,
         opened_after_actions: opened_after,
         final_delta_elongation,
@@ -229,9 +247,25 @@ pub fn run_episode(
     })
 }
 
-/// The settled metrics as the episode sees them (the daemon's mapping).
-fn observation(metrics: &BagMetricsMsg, gripper_distance_m: f64) -> Observation {
-    Observation {
+/// One observation for the report: what the decision saw and the surrogate's hidden state.
+fn observation_point(record: &DecisionRecord, stack: &OfflineStack, began_s: f64) -> ObservationPoint {
+    let bag = stack.bag_state();
+    let o = &record.observation;
+    ObservationPoint {
+        actions_before: record.actions_before,
+        area_ratio: o.area_ratio,
+        volume_ratio: o.volume_ratio,
+        elongation: o.elongation,
+        gripper_distance_m: o.gripper_distance_m,
+        surrogate_openness: bag.openness,
+        surrogate_crumple: bag.crumple,
+        t_s: stack.elapsed_s() - began_s,
+    }
+}
+
+/// The settled metrics as the episode engine takes them (the daemon's mapping too).
+fn settled_metrics(metrics: &BagMetricsMsg, gripper_distance_m: f64) -> SettledMetrics {
+    SettledMetrics {
         area_ratio: metrics.get(Metric::AreaRatio),
         volume_ratio: metrics.get(Metric::VolumeRatio),
         elongation: metrics.get(Metric::Elongation),

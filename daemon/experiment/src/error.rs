@@ -1,7 +1,5 @@
 //! Why an experiment, or one of its episodes, could not run.
 
-use crate::offline_stack::FrameCounts;
-
 /// What went wrong.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum ExperimentError {
@@ -11,22 +9,6 @@ pub enum ExperimentError {
     /// The episode logic refused its settings or the bag's distance range.
     #[error("episode: {0}")]
     Episode(String),
-    /// Perception never had the settled frames.
-    #[error(
-        "perception gave no settled metrics ({frames} frames) within {timeout_s} s of simulated \
-         time (frames accepted {}, rejected {}, not sent {})",
-        counts.accepted,
-        counts.rejected,
-        counts.not_sent
-    )]
-    NoSettledMetrics {
-        /// Frames asked for.
-        frames: u32,
-        /// The timeout (s).
-        timeout_s: f64,
-        /// The frames so far.
-        counts: FrameCounts,
-    },
     /// The planner refused or failed a motion.
     #[error("planner: {0}")]
     Planner(String),

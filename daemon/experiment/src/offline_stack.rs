@@ -14,7 +14,7 @@ use bilbo_metrics::BagProfile;
 use bilbo_perception::Perception;
 use bilbo_planner_service::codes::model_code;
 use bilbo_shm_types::{
-    Arm, ArmBackend, ArmMode, ArmState, SettledReply, SettledRequest, SettledStatus, WIRE_VERSION,
+    Arm, ArmBackend, ArmMode, ArmState, SettledReply, SettledRequest, WIRE_VERSION,
 };
 use bilbo_sim_mocap::{BagSetup, FrameClock, FrameOutcome, InitialState, SimMocap};
 use bilbo_surrogate::BagState;
@@ -191,32 +191,13 @@ impl OfflineStack {
         self.perception.settled(&request).reply
     }
 
-    /// Holds still, asking for settled metrics every `retry_s` as the daemon does, until they
-    /// are ready or `timeout_s` has passed.
-    ///
-    /// # Errors
-    /// [`ExperimentError::NoSettledMetrics`] at the timeout.
-    pub fn wait_settled(
-        &mut self,
-        frames: u32,
-        since_ns: u64,
-        retry_s: f64,
-        timeout_s: f64,
-    ) -> Result<bilbo_shm_types::BagMetricsMsg, ExperimentError> {
-        let deadline = self.now_ns + (timeout_s * 1e9) as u64;
-        loop {
-            let reply = self.settled(frames, since_ns);
-            if reply.validate().and_then(|()| reply.status()) == Ok(SettledStatus::Ready) {
-                return Ok(reply.metrics);
-            }
-            if self.now_ns >= deadline {
-                return Err(ExperimentError::NoSettledMetrics {
-                    frames,
-                    timeout_s,
-                    counts: self.counts,
-                });
-            }
-            self.hold(retry_s);
+    /// Both arms hold still until simulated time reaches `t_ns` (at least one tick, so a
+    /// caller waiting on a time already passed still moves on).
+    pub fn hold_until(&mut self, t_ns: u64) {
+        let q = self.q;
+        self.tick(q);
+        while self.now_ns < t_ns {
+            self.tick(q);
         }
     }
 }
