@@ -358,6 +358,16 @@ pub struct EpisodeEvent {
 const _: () = assert!(size_of::<EpisodeEvent>() == 4 + 4 + 3 * 8 + 4 + 4 + 144 + 260 + 4);
 
 impl EpisodeEvent {
+    /// Where the event belongs, for people: `[ep 3 · refinement · 1 action]` — the episode,
+    /// its stage and the actions decided so far (the one in progress included). The one
+    /// wording every display of events uses.
+    pub fn context_label(&self) -> String {
+        let stage = EpisodeStage::from_code(self.stage).map_or("?", EpisodeStage::name);
+        let n = self.action_index;
+        let noun = if n == 1 { "action" } else { "actions" };
+        format!("[ep {} · {stage} · {n} {noun}]", self.episode_id)
+    }
+
     /// The kind, checked.
     pub fn kind(&self) -> Result<EventKind, WireError> {
         EventKind::decode(self.kind, Field::new("EpisodeEvent", "kind"))

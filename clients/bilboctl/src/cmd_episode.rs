@@ -109,6 +109,13 @@ pub struct EpisodeArgs {
     json: bool,
 }
 
+impl EpisodeArgs {
+    /// The stack it commands.
+    pub fn stack_args(&self) -> &StackArgs {
+        &self.stack
+    }
+}
+
 /// `bilboctl execute`: stream the newest trajectory on the trajectory service.
 #[derive(Debug, Args)]
 pub struct ExecuteArgs {

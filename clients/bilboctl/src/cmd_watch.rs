@@ -51,11 +51,7 @@ fn fmt_opt(v: Option<f64>) -> String {
 /// The human line of an event.
 pub fn event_line(e: &EpisodeEvent, targets: (f64, f64, f64)) -> String {
     let kind = EventKind::from_code(e.kind).map_or("unknown", EventKind::name);
-    let stage = EpisodeStage::from_code(e.stage).map_or("?", EpisodeStage::name);
-    let mut line = format!(
-        "[ep {} · {stage} · {} actions] {kind}: ",
-        e.episode_id, e.action_index
-    );
+    let mut line = format!("{} {kind}: ", e.context_label());
     if let Some(m) = e.metrics() {
         let (a, v, tol) = targets;
         line.push_str(&format!(

@@ -99,3 +99,39 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::{Cli, Command};
+
+    #[test]
+    fn the_command_line_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn the_stack_flags_are_taken_after_the_subcommand_too() {
+        for args in [
+            &[
+                "bilboctl", "episode", "start", "--domain", "D", "--prefix", "p", "--set", "a=b",
+                "--json",
+            ][..],
+            &[
+                "bilboctl", "episode", "--domain", "D", "--prefix", "p", "--set", "a=b", "start",
+                "--json",
+            ][..],
+        ] {
+            let cli = Cli::try_parse_from(args).unwrap_or_else(|e| panic!("{args:?}: {e}"));
+            let Command::Episode(a) = cli.command else {
+                panic!("{args:?}: not the episode command");
+            };
+            let stack = a.stack_args();
+            assert_eq!(stack.domain.as_deref(), Some("D"), "{args:?}");
+            assert_eq!(stack.prefix, "p", "{args:?}");
+            assert_eq!(stack.overrides, ["a=b"], "{args:?}");
+        }
+    }
+}

@@ -84,12 +84,7 @@ pub fn event(e: &EpisodeEvent, targets: &Targets) -> Result<(EventView, LogLine)
         elongation: metric(Metric::Elongation),
         text,
     };
-    let mut message = format!(
-        "[ep {} · {stage} · {} actions] {}",
-        e.episode_id,
-        e.action_index,
-        kind.name()
-    );
+    let mut message = format!("{} {}", e.context_label(), kind.name());
     if e.metrics().is_some() {
         let shown = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.2}"));
         message.push_str(&format!(

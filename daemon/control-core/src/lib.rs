@@ -45,6 +45,6 @@ pub use streamer::{
     TickOutput,
 };
 pub use supervisor::{
-    Freshness, Staleness, StopReason, Supervisor, SupervisorBounds, SupervisorInputs,
-    TerminationSignal, check,
+    FAULT_CLEAR_NS, Freshness, Release, Staleness, StopReason, Supervisor, SupervisorBounds,
+    SupervisorInputs, TerminationSignal, check,
 };

@@ -232,11 +232,31 @@ pub fn check(bounds: &SupervisorBounds, inputs: &SupervisorInputs) -> Option<Sto
     None
 }
 
-/// [`check`] with a latch: the first reason is kept until [`Supervisor::clear`].
+/// How long both arms must have held, with the cause gone, before a latched fault clears: long
+/// enough that a cause which flickers (a peer's heartbeat at its age bound) does not release the
+/// arms between two of its stops.
+pub const FAULT_CLEAR_NS: u64 = 1_000_000_000;
+
+/// [`check`] with a latch: the first reason is kept until the stop is released
+/// ([`Supervisor::release_stop`]) or [`Supervisor::clear`]ed.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Supervisor {
     bounds: SupervisorBounds,
     latched: Option<StopReason>,
+    /// Since when the cause has been gone and both arms have held (while a stop is in force).
+    clear_since_ns: Option<u64>,
+}
+
+/// What [`Supervisor::release_stop`] decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Release {
+    /// The stop stays in force.
+    Keep,
+    /// The stop is over; `was_latched`: it had a latched fault, now cleared.
+    Released {
+        /// A fault was latched (and is cleared now).
+        was_latched: bool,
+    },
 }
 
 impl Supervisor {
@@ -245,6 +265,7 @@ impl Supervisor {
         Supervisor {
             bounds,
             latched: None,
+            clear_since_ns: None,
         }
     }
 
@@ -264,6 +285,32 @@ impl Supervisor {
     /// Forgets the latched reason (after the operator acknowledged it and the arms are at rest).
     pub fn clear(&mut self) {
         self.latched = None;
+        self.clear_since_ns = None;
+    }
+
+    /// A stop was requested (a fault, the operator, a plan refused at its start): the wait
+    /// before it may be released starts again.
+    pub fn stop_requested(&mut self) {
+        self.clear_since_ns = None;
+    }
+
+    /// Called every cycle while a stop is in force: whether it may be released now. It may once
+    /// the cause is gone ([`check`] finds nothing in `inputs`) and both arms hold
+    /// (`arms_holding`) — at once when no fault is latched (an operator's abort), after
+    /// [`FAULT_CLEAR_NS`] of both when one is. Releasing clears the latch.
+    pub fn release_stop(&mut self, inputs: &SupervisorInputs, arms_holding: bool) -> Release {
+        let cause_gone = check(&self.bounds, inputs).is_none();
+        if !(cause_gone && arms_holding) {
+            self.clear_since_ns = None;
+            return Release::Keep;
+        }
+        let since = *self.clear_since_ns.get_or_insert(inputs.now_ns);
+        let was_latched = self.latched.is_some();
+        if was_latched && inputs.now_ns.saturating_sub(since) < FAULT_CLEAR_NS {
+            return Release::Keep;
+        }
+        self.clear();
+        Release::Released { was_latched }
     }
 
     /// Replaces the bounds (e.g. perception becomes needed when an episode starts).
@@ -300,6 +347,48 @@ mod tests {
             signal: None,
             plan_indices: Some([100, 100]),
         }
+    }
+
+    #[test]
+    fn a_latched_fault_is_released_only_after_its_cause_has_been_gone_and_the_arms_held_for_the_clear_time()
+     {
+        let clock = SimClock::new(0);
+        let mut s = Supervisor::new(bounds());
+        let mut stale = fresh(&clock);
+        stale.arm_error_flags = [0, 1];
+        assert!(s.update(&stale).is_some());
+        // Cause still there: kept, however long.
+        clock.advance_ns(5_000 * MS);
+        stale.now_ns = clock.now_ns();
+        assert_eq!(s.release_stop(&stale, true), Release::Keep);
+        // Cause gone, arms holding: kept until the clear time has passed.
+        assert_eq!(s.release_stop(&fresh(&clock), true), Release::Keep);
+        clock.advance_ns(FAULT_CLEAR_NS - 1);
+        assert_eq!(s.release_stop(&fresh(&clock), true), Release::Keep);
+        // An arm that moves (or a new stop) starts the wait again.
+        clock.advance_ns(1);
+        assert_eq!(s.release_stop(&fresh(&clock), false), Release::Keep);
+        assert_eq!(s.release_stop(&fresh(&clock), true), Release::Keep);
+        s.stop_requested();
+        clock.advance_ns(FAULT_CLEAR_NS - 1);
+        assert_eq!(s.release_stop(&fresh(&clock), true), Release::Keep);
+        clock.advance_ns(FAULT_CLEAR_NS);
+        assert_eq!(
+            s.release_stop(&fresh(&clock), true),
+            Release::Released { was_latched: true }
+        );
+        assert_eq!(s.latched(), None);
+    }
+
+    #[test]
+    fn a_stop_without_a_latched_fault_is_released_as_soon_as_both_arms_hold() {
+        let clock = SimClock::new(0);
+        let mut s = Supervisor::new(bounds());
+        assert_eq!(s.release_stop(&fresh(&clock), false), Release::Keep);
+        assert_eq!(
+            s.release_stop(&fresh(&clock), true),
+            Release::Released { was_latched: false }
+        );
     }
 
     #[test]

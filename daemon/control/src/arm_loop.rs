@@ -15,14 +15,13 @@
 use std::sync::atomic::Ordering;
 
 use bilbo_control_core::{
-    ArmStreamer, Clock, LoopStats, Mode, Pacer, Pacing, Schedule, Wake, wait_for_next_tick,
+    ArmStreamer, Clock, CommandedState, LoopStats, Mode, Pacer, Pacing, Schedule, Wake,
+    wait_for_next_tick,
 };
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
 
-use crate::handoff::{
-    ArmShared, Commanded, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared, TickRecord,
-};
+use crate::handoff::{ArmShared, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared, TickRecord};
 
 /// Where setpoints go (the arm's setpoint blackboard).
 pub trait SetpointSink {
@@ -346,7 +345,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
 
     fn publish_commanded(&self) {
         let c = self.streamer.commanded();
-        self.mine().commanded.store(&Commanded {
+        self.mine().commanded.store(&CommandedState {
             q: c.q,
             dq: c.dq,
             ddq: c.ddq,

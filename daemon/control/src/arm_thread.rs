@@ -54,9 +54,11 @@ pub struct ArmThreadConfig {
 pub fn spawn(
     config: ArmThreadConfig,
     shared: Arc<Shared>,
+    stack_bytes: usize,
 ) -> std::io::Result<JoinHandle<Result<(), String>>> {
     std::thread::Builder::new()
         .name(format!("rt-{}", config.arm.name()))
+        .stack_size(stack_bytes)
         .spawn(move || run(&config, &shared))
 }
 

@@ -9,7 +9,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
 
-use bilbo_control_core::{LoopStatsSnapshot, StopCause, StreamerError};
+use bilbo_control_core::{CommandedState, LoopStatsSnapshot, StopCause, StreamerError};
 use bilbo_shm_types::{ArmState, JOINTS, JointSetpoint, Joints, LoopMode};
 use bilbo_trajectory::Violation;
 use crossbeam::queue::ArrayQueue;
@@ -126,20 +126,9 @@ pub struct CommandedCell {
     ddq: [AtomicU64; JOINTS],
 }
 
-/// A consistent copy of the commanded state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Commanded {
-    /// Positions.
-    pub q: Joints,
-    /// Backward-difference velocities.
-    pub dq: Joints,
-    /// Backward-difference accelerations.
-    pub ddq: Joints,
-}
-
 impl CommandedCell {
     /// Writes (single writer: the arm's real-time thread).
-    pub fn store(&self, c: &Commanded) {
+    pub fn store(&self, c: &CommandedState) {
         self.seq.fetch_add(1, Ordering::AcqRel);
         for j in 0..JOINTS {
             self.q[j].store(c.q[j].to_bits(), Ordering::Relaxed);
@@ -150,7 +139,7 @@ impl CommandedCell {
     }
 
     /// Reads a consistent copy (`None` before the first store).
-    pub fn load(&self) -> Option<Commanded> {
+    pub fn load(&self) -> Option<CommandedState> {
         loop {
             let before = self.seq.load(Ordering::Acquire);
             if before == 0 {
@@ -160,7 +149,7 @@ impl CommandedCell {
                 std::hint::spin_loop();
                 continue;
             }
-            let mut c = Commanded {
+            let mut c = CommandedState {
                 q: [0.0; JOINTS],
                 dq: [0.0; JOINTS],
                 ddq: [0.0; JOINTS],

@@ -23,7 +23,7 @@ pub mod settings;
 
 pub use decision::{Action, DecisionRecord, Outcome, RangeEnd, Reason, Step};
 pub use engine::{
-    EndKind, EngineCommand, EngineEvent, EnginePhase, EngineTiming, Ending, EpisodeEngine, Notice,
+    EndKind, Ending, EngineCommand, EngineEvent, EnginePhase, EngineTiming, EpisodeEngine, Notice,
     PlanOrder, SettledMetrics,
 };
 pub use episode::Episode;

@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used)]
 
 use bilbo_episode::{
-    Action, EndKind, EngineCommand, EngineEvent, EnginePhase, EngineTiming, Episode,
-    EpisodeEngine, EpisodeSettings, Mode, Notice, Observation, SettledMetrics,
+    Action, EndKind, EngineCommand, EngineEvent, EnginePhase, EngineTiming, Episode, EpisodeEngine,
+    EpisodeSettings, Mode, Notice, Observation, SettledMetrics,
 };
 use proptest::prelude::*;
 
@@ -103,21 +103,27 @@ fn a_dynamic_episode_measures_flings_settles_measures_and_succeeds() {
     let end = end_of(&cmds).unwrap();
     assert_eq!(end.kind, EndKind::Succeeded);
     assert_eq!(e.phase(), EnginePhase::Ended);
-    assert!(e.handle(5000 * MS, TICK).is_empty(), "nothing after the end");
+    assert!(
+        e.handle(5000 * MS, TICK).is_empty(),
+        "nothing after the end"
+    );
 }
 
 #[test]
 fn a_measurement_is_asked_again_after_the_retry_and_aborts_at_its_timeout() {
     let mut e = engine(Mode::Bilbo);
     e.handle(0, TICK);
-    assert!(e.handle(1 * MS, EngineEvent::SettledNotReady).is_empty());
+    assert!(e.handle(MS, EngineEvent::SettledNotReady).is_empty());
     assert!(e.handle(50 * MS, TICK).is_empty(), "not before the retry");
     assert_eq!(
         e.handle(51 * MS, TICK),
         vec![EngineCommand::MeasureSettled { since_ns: 0 }]
     );
     assert_eq!(e.next_wakeup_ns(), Some(10_000 * MS + 1));
-    assert!(e.handle(10_000 * MS, TICK).is_empty(), "the deadline itself is in time");
+    assert!(
+        e.handle(10_000 * MS, TICK).is_empty(),
+        "the deadline itself is in time"
+    );
     let end = end_of(&e.handle(10_000 * MS + 1, TICK)).unwrap();
     assert_eq!(end.kind, EndKind::Aborted);
     assert_eq!(end.reason, "perception gave no settled metrics in time");
@@ -253,13 +259,11 @@ fn drive(
 }
 
 fn any_metrics() -> impl Strategy<Value = SettledMetrics> {
-    (0.0..1.2f64, 0.0..1.2f64, 0.3..2.0f64, 0.15..0.55f64).prop_map(|(a, v, e, d)| {
-        SettledMetrics {
-            area_ratio: Some(a),
-            volume_ratio: Some(v),
-            elongation: Some(e),
-            gripper_distance_m: d,
-        }
+    (0.0..1.2f64, 0.0..1.2f64, 0.3..2.0f64, 0.15..0.55f64).prop_map(|(a, v, e, d)| SettledMetrics {
+        area_ratio: Some(a),
+        volume_ratio: Some(v),
+        elongation: Some(e),
+        gripper_distance_m: d,
     })
 }
 

@@ -131,6 +131,7 @@ pub fn action_metrics_svg(title: &str, panels: &[MetricPanel<'_>]) -> Result<Str
                 .configure_mesh()
                 .x_desc("actions")
                 .x_labels(actions.min(21))
+                .x_label_formatter(&action_label)
                 .y_labels(5)
                 .light_line_style(WHITE)
                 .draw()
@@ -222,8 +223,27 @@ fn colour_name(i: usize) -> &'static str {
     ["blue", "orange", "green", "purple", "brown", "cyan"][i % 6]
 }
 
+/// An x-axis label: actions are counted in whole numbers, so a tick between two (the axis
+/// chose a finer step) is left unlabelled.
+fn action_label(x: &f64) -> String {
+    let n = x.round();
+    if (x - n).abs() < 1e-9 && n >= 0.0 {
+        format!("{n:.0}")
+    } else {
+        String::new()
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_action_axis_is_labelled_in_whole_actions_only() {
+        assert_eq!(super::action_label(&3.0), "3");
+        assert_eq!(super::action_label(&0.0), "0");
+        assert_eq!(super::action_label(&2.5), "");
+        assert_eq!(super::action_label(&-0.3), "");
+    }
+
     use super::*;
 
     #[test]

@@ -5,21 +5,28 @@ use std::path::PathBuf;
 use bilbo_shm_types::ServiceNames;
 use clap::Args;
 
-/// Which stack a process belongs to and how it is configured.
+/// Which stack a process belongs to and how it is configured. The flags are global: a command
+/// with subcommands takes them before or after the subcommand (`bilboctl episode start
+/// --domain D` and `bilboctl episode --domain D start` are the same).
 #[derive(Debug, Clone, Args)]
 pub struct StackArgs {
     /// iceoryx2 domain (its `global.prefix`): processes in different domains never see each
     /// other. iceoryx2's default domain when absent.
-    #[arg(long, value_name = "NAME")]
+    #[arg(long, value_name = "NAME", global = true)]
     pub domain: Option<String>,
     /// Service-name prefix (`<prefix>/v1/...`).
-    #[arg(long, default_value = bilbo_shm_types::services::DEFAULT_PREFIX, value_name = "PREFIX")]
+    #[arg(
+        long,
+        default_value = bilbo_shm_types::services::DEFAULT_PREFIX,
+        value_name = "PREFIX",
+        global = true
+    )]
     pub prefix: String,
     /// Configuration file layered over the embedded defaults.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", global = true)]
     pub config: Option<PathBuf>,
     /// Change one configuration key (`--set planner.method=tau`); repeatable.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", global = true)]
     pub overrides: Vec<String>,
 }
 

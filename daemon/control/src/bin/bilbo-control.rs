@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use bilbo_control::{Daemon, DaemonOptions};
+use bilbo_control::{ControlError, Daemon, DaemonOptions};
 use bilbo_process::{StackArgs, Termination};
 use bilbo_shm_types::InitialState;
 use clap::Parser;
@@ -36,22 +36,23 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register()?;
-    let loaded = args.stack.load_config()?;
+fn run(args: &Args) -> Result<(), ControlError> {
+    let setup = |what| move |reason| ControlError::Setup { what, reason };
+    let termination = Termination::register().map_err(setup("signal handlers"))?;
+    let loaded = args.stack.load_config().map_err(setup("configuration"))?;
     let options = DaemonOptions {
         domain: args.stack.domain.clone(),
-        names: args.stack.names()?,
+        names: args.stack.names().map_err(setup("--prefix"))?,
         config: loaded.config,
         stack_bag: args.bag.clone(),
         sim_state: args
             .sim_state
             .as_deref()
             .map(|s| {
-                InitialState::from_name(s)
-                    .ok_or_else(|| format!("--sim-state {s:?}: expected easy or hard"))
+                InitialState::from_name(s).ok_or_else(|| format!("{s:?}: expected easy or hard"))
             })
-            .transpose()?,
+            .transpose()
+            .map_err(setup("--sim-state"))?,
     };
     let daemon = Daemon::start(options, termination)?;
     daemon.run()
