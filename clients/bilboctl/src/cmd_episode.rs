@@ -103,17 +103,10 @@ pub struct EpisodeArgs {
     #[command(subcommand)]
     cmd: EpisodeCmd,
     #[command(flatten)]
-    stack: StackArgs,
+    pub(crate) stack: StackArgs,
     /// One JSON object instead of a line.
     #[arg(long, global = true)]
     json: bool,
-}
-
-impl EpisodeArgs {
-    /// The stack it commands.
-    pub fn stack_args(&self) -> &StackArgs {
-        &self.stack
-    }
 }
 
 /// `bilboctl execute`: stream the newest trajectory on the trajectory service.

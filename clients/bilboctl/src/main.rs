@@ -128,7 +128,7 @@ mod tests {
             let Command::Episode(a) = cli.command else {
                 panic!("{args:?}: not the episode command");
             };
-            let stack = a.stack_args();
+            let stack = &a.stack;
             assert_eq!(stack.domain.as_deref(), Some("D"), "{args:?}");
             assert_eq!(stack.prefix, "p", "{args:?}");
             assert_eq!(stack.overrides, ["a=b"], "{args:?}");

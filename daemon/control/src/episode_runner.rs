@@ -15,13 +15,13 @@ use bilbo_config::BilboConfig;
 use bilbo_control_core::StopReason;
 use bilbo_episode::{
     Action, DecisionRecord, EndKind, Ending, EngineCommand, EngineEvent, EnginePhase, EngineTiming,
-    EpisodeEngine, MarkerWatch, Mode, Notice, PlanOrder, Reason, SettledMetrics,
+    EpisodeEngine, MarkerWatch, Mode, Notice, PlanOrder, Reason,
 };
 use bilbo_planner::GripperFrames;
-use bilbo_planner_service::codes::plan_request;
+use bilbo_planner_service::episode_orders::{plan_request, settled_metrics};
 use bilbo_shm_types::{
     Arm, BagMetricsMsg, EpisodeCommand, EpisodeMode, EpisodePhase, EpisodeStage, EventKind, Field,
-    InitialState, Joints, LoopMode, MarkerFrame, MarkerSource, MethodCode, Metric, Name, PlanReply,
+    InitialState, Joints, LoopMode, MarkerFrame, MarkerSource, MethodCode, Name, PlanReply,
     PlanRequest, PlanStatus, SettledReply, SettledRequest, SettledStatus,
 };
 use iceoryx2::pending_response::PendingResponse;
@@ -172,15 +172,6 @@ fn commanded_q(shared: &Shared) -> Option<[Joints; 2]> {
     let l = shared.arms[0].commanded.load()?;
     let r = shared.arms[1].commanded.load()?;
     Some([l.q, r.q])
-}
-
-fn settled_metrics(m: &BagMetricsMsg, gripper_distance_m: f64) -> SettledMetrics {
-    SettledMetrics {
-        area_ratio: m.get(Metric::AreaRatio),
-        volume_ratio: m.get(Metric::VolumeRatio),
-        elongation: m.get(Metric::Elongation),
-        gripper_distance_m,
-    }
 }
 
 impl EpisodeRunner {

@@ -289,3 +289,91 @@ proptest! {
         prop_assert_eq!(end.kind == EndKind::Succeeded, bare.outcome().is_some_and(|o| o.succeeded()));
     }
 }
+
+/// The daemon's way of driving the engine: a 2 ms supervisor cycle, every answer arriving some
+/// cycles after its request (`delays`, in cycles, used in turn), motions that take their
+/// duration. Observations as [`drive`] gives them. Returns the decisions.
+fn drive_polling(
+    engine: &mut EpisodeEngine,
+    observations: &[SettledMetrics],
+    not_ready: &[bool],
+    delays: &[u64],
+) -> Vec<bilbo_episode::DecisionRecord> {
+    const CYCLE: u64 = 2 * MS;
+    let mut now = 0;
+    let mut next = 0usize;
+    let mut attempt = 0usize;
+    let mut turn = 0usize;
+    let mut delay = || {
+        turn += 1;
+        delays[turn % delays.len()] * CYCLE
+    };
+    // (due time, event)
+    let mut due: Vec<(u64, EngineEvent)> = Vec::new();
+    for _ in 0..2_000_000 {
+        let mut events: Vec<EngineEvent> = Vec::new();
+        due.retain(|(t, e)| {
+            if *t <= now {
+                events.push(e.clone());
+                false
+            } else {
+                true
+            }
+        });
+        events.push(TICK);
+        for event in events {
+            for cmd in engine.handle(now, event) {
+                match cmd {
+                    EngineCommand::MeasureSettled { .. } => {
+                        attempt += 1;
+                        let answer =
+                            if not_ready.get(attempt % not_ready.len().max(1)) == Some(&true) {
+                                EngineEvent::SettledNotReady
+                            } else {
+                                let o = observations[next.min(observations.len() - 1)];
+                                next += 1;
+                                EngineEvent::Settled(o)
+                            };
+                        due.push((now + delay(), answer));
+                    }
+                    EngineCommand::Plan(order) => {
+                        let started = now + delay();
+                        due.push((
+                            started,
+                            EngineEvent::MotionStarted {
+                                request_id: order.request_id,
+                                plan_id: order.request_id,
+                                duration_ns: 100 * MS,
+                            },
+                        ));
+                        due.push((started + 100 * MS + delay(), EngineEvent::MotionFinished));
+                    }
+                    EngineCommand::Notify(_) => {}
+                    EngineCommand::End(_) => return engine.decisions().to_vec(),
+                }
+            }
+        }
+        now += CYCLE;
+    }
+    panic!("the engine never ended");
+}
+
+proptest! {
+    /// Time is a parameter: whether the answers come at once (the experiment runner's
+    /// simulated stack) or cycles later on a polling loop (the control daemon's), the same
+    /// observations give the same decisions.
+    #[test]
+    fn the_decisions_do_not_depend_on_when_the_answers_arrive(
+        mode in prop_oneof![Just(Mode::DynamicOnly), Just(Mode::RefineOnly), Just(Mode::Bilbo)],
+        observations in proptest::collection::vec(any_metrics(), 1..25),
+        not_ready in proptest::collection::vec(prop_oneof![4 => Just(false), 1 => Just(true)], 1..5),
+        delays in proptest::collection::vec(0u64..20, 1..6),
+    ) {
+        let settings = EpisodeSettings::default();
+        let mut at_once = EpisodeEngine::new(mode, &settings, RANGE, timing(), 0).unwrap();
+        drive(&mut at_once, &observations, &not_ready);
+        let mut polled = EpisodeEngine::new(mode, &settings, RANGE, timing(), 0).unwrap();
+        let decisions = drive_polling(&mut polled, &observations, &not_ready, &delays);
+        prop_assert_eq!(at_once.decisions(), &decisions[..]);
+    }
+}

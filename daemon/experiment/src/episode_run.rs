@@ -14,12 +14,12 @@ use std::sync::Mutex;
 use bilbo_config::BilboConfig;
 use bilbo_episode::{
     DecisionRecord, EndKind, EngineCommand, EngineEvent, EngineTiming, EpisodeEngine, Notice,
-    SettledMetrics,
 };
 use bilbo_planner::GripperFrames;
-use bilbo_planner_service::codes::{method_code, plan_request};
+use bilbo_planner_service::codes::method_code;
+use bilbo_planner_service::episode_orders::{plan_request, settled_metrics};
 use bilbo_planner_service::{PlannerService, check_request};
-use bilbo_shm_types::{BagMetricsMsg, Metric, Name, SettledStatus};
+use bilbo_shm_types::{Name, SettledStatus};
 use serde::Serialize;
 
 use crate::error::ExperimentError;
@@ -210,7 +210,8 @@ pub fn run_episode(
         .iter()
         .find(|o| {
             o.area_ratio.is_some_and(|a| a >= settings.open_area_ratio)
-                && o.volume_ratio.is_some_and(|v| v >= settings.open_volume_ratio)
+                && o.volume_ratio
+                    .is_some_and(|v| v >= settings.open_volume_ratio)
         })
         .map(|o| o.actions_before);
     let final_delta_elongation = observations
@@ -248,7 +249,11 @@ pub fn run_episode(
 }
 
 /// One observation for the report: what the decision saw and the surrogate's hidden state.
-fn observation_point(record: &DecisionRecord, stack: &OfflineStack, began_s: f64) -> ObservationPoint {
+fn observation_point(
+    record: &DecisionRecord,
+    stack: &OfflineStack,
+    began_s: f64,
+) -> ObservationPoint {
     let bag = stack.bag_state();
     let o = &record.observation;
     ObservationPoint {
@@ -260,15 +265,5 @@ fn observation_point(record: &DecisionRecord, stack: &OfflineStack, began_s: f64
         surrogate_openness: bag.openness,
         surrogate_crumple: bag.crumple,
         t_s: stack.elapsed_s() - began_s,
-    }
-}
-
-/// The settled metrics as the episode engine takes them (the daemon's mapping too).
-fn settled_metrics(metrics: &BagMetricsMsg, gripper_distance_m: f64) -> SettledMetrics {
-    SettledMetrics {
-        area_ratio: metrics.get(Metric::AreaRatio),
-        volume_ratio: metrics.get(Metric::VolumeRatio),
-        elongation: metrics.get(Metric::Elongation),
-        gripper_distance_m,
     }
 }

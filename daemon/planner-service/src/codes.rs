@@ -1,8 +1,7 @@
 //! Configuration names ↔ wire codes: which robot model an arm is, which method a request names.
 
 use bilbo_config::Method;
-use bilbo_episode::{Action, PlanOrder};
-use bilbo_shm_types::{Joints, MethodCode, Name, PlanKind, PlanRequest};
+use bilbo_shm_types::MethodCode;
 
 /// The wire code of a configured robot model (shared by every process).
 pub use bilbo_process::robot_model_code as model_code;
@@ -27,23 +26,6 @@ pub fn method_code(method: Method) -> MethodCode {
         Method::Tc => MethodCode::Tc,
         Method::Opt => MethodCode::Opt,
     }
-}
-
-/// The plan request for an episode's action, from where the arms are (`start`: left, right):
-/// a fling planned by `fling_method`, a refinement step as a linear move of the gripper
-/// distance. The one mapping both episode adapters (the control daemon and the experiment
-/// runner) use.
-pub fn plan_request(
-    order: &PlanOrder,
-    fling_method: MethodCode,
-    start: [Joints; 2],
-    bag: Name,
-) -> PlanRequest {
-    let (kind, method, step_m) = match order.action {
-        Action::Fling => (PlanKind::DynamicPrimitive, fling_method, 0.0),
-        Action::Refine { delta_m } => (PlanKind::RefinementStep, MethodCode::Linear, delta_m),
-    };
-    PlanRequest::new(order.request_id, kind, method, step_m, start, bag)
 }
 
 #[cfg(test)]

@@ -21,6 +21,7 @@
 pub mod approach;
 pub mod codes;
 pub mod demonstration;
+pub mod episode_orders;
 pub mod error;
 pub mod motion;
 pub mod request;
