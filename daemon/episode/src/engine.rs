@@ -23,6 +23,55 @@
 //!
 //! An adapter may end the episode at any point with [`EngineEvent::Abort`] (an operator abort,
 //! a fault, perception gone quiet).
+//!
+//! ```
+//! use bilbo_episode::{
+//!     Action, EndKind, EngineCommand, EngineEvent, EngineTiming, EpisodeEngine,
+//!     EpisodeSettings, Mode, SettledMetrics,
+//! };
+//!
+//! let settings = EpisodeSettings::default();
+//! let timing = EngineTiming::from_settings(&settings);
+//! let mut engine = EpisodeEngine::new(Mode::DynamicOnly, &settings, (0.2, 0.5), timing, 0)?;
+//! let tick = EngineEvent::Tick { arms_streaming: false };
+//! // The first measurement is asked for at once.
+//! assert_eq!(engine.handle(0, tick.clone()), [EngineCommand::MeasureSettled { since_ns: 0 }]);
+//! // A closed bag: the engine orders a fling.
+//! let closed = SettledMetrics {
+//!     area_ratio: Some(0.1),
+//!     volume_ratio: Some(0.2),
+//!     elongation: Some(1.0),
+//!     gripper_distance_m: 0.3,
+//! };
+//! let order = engine
+//!     .handle(1_000, EngineEvent::Settled(closed))
+//!     .into_iter()
+//!     .find_map(|c| match c {
+//!         EngineCommand::Plan(order) => Some(order),
+//!         _ => None,
+//!     })
+//!     .expect("a fling is ordered");
+//! assert_eq!(order.action, Action::Fling);
+//! // The adapter plans and starts it; once it has finished and the bag has settled, the
+//! // engine asks for the next measurement.
+//! let started = EngineEvent::MotionStarted {
+//!     request_id: order.request_id,
+//!     plan_id: 1,
+//!     duration_ns: 4_000_000_000,
+//! };
+//! engine.handle(2_000, started);
+//! engine.handle(4_002_000, EngineEvent::MotionFinished);
+//! let settled_at = 4_002_000 + timing.settle_ns;
+//! assert_eq!(
+//!     engine.handle(settled_at, tick),
+//!     [EngineCommand::MeasureSettled { since_ns: settled_at }]
+//! );
+//! // An open bag ends a dynamic-only episode.
+//! let open = SettledMetrics { area_ratio: Some(0.9), volume_ratio: Some(0.9), ..closed };
+//! let end = engine.handle(settled_at + 1_000, EngineEvent::Settled(open));
+//! assert!(matches!(end.last(), Some(EngineCommand::End(e)) if e.kind == EndKind::Succeeded));
+//! # Ok::<(), bilbo_episode::EpisodeError>(())
+//! ```
 
 use crate::decision::{Action, DecisionRecord, Outcome, Reason, Step};
 use crate::episode::Episode;

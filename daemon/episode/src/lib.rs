@@ -1,16 +1,19 @@
-//! The decision logic of one BILBO episode, driven by the control daemon's supervisor.
+//! One BILBO episode, without I/O: its decision logic and its whole sequence.
 //!
 //! The paper's three schemes ([`Mode`]): dynamic-only repeats the fling until the bag is open;
 //! refine-only makes quasi-static refinement steps alone; BILBO flings until open, then refines
-//! the gripper distance until the opening is round. The supervisor calls [`Episode::decide`]
-//! with the settled [`Observation`] before the first action and after every action, executes the
-//! [`Action`] it gets back, and stops at [`Step::Done`]. Every decision is kept as a
-//! [`DecisionRecord`] with the metrics and [`Verdicts`] that caused it.
+//! the gripper distance until the opening is round. [`Episode::decide`] takes the settled
+//! [`Observation`] before the first action and after every action and answers the next
+//! [`Action`] or [`Step::Done`]; every decision is kept as a [`DecisionRecord`] with the
+//! metrics and [`Verdicts`] that caused it. The rules, their order and the handling of
+//! undefined metrics are documented in [`episode`] and [`observation`].
 //!
-//! The rules, their order and the handling of undefined metrics are documented in [`episode`]
-//! and [`observation`]. [`MarkerWatch`] bounds the age of the newest marker frame while the
-//! supervisor measures. Pure: no IPC, no threads, no clock — the settle time, frame count and
-//! timeouts in [`EpisodeSettings`] are for the supervisor, which owns time.
+//! [`EpisodeEngine`] is the whole sequence around the decisions — settle, measure, decide,
+//! plan, move, with every retry and deadline — as a state machine fed events and answering
+//! commands, with time as a parameter. The control daemon adapts it to shared memory and real
+//! time, the experiment runner to a simulated stack, so both run one sequence.
+//! [`MarkerWatch`] bounds the age of the newest marker frame while an episode measures. Pure:
+//! no IPC, no threads, no clock.
 
 pub mod decision;
 pub mod engine;
