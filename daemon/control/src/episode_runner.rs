@@ -174,6 +174,108 @@ fn commanded_q(shared: &Shared) -> Option<[Joints; 2]> {
     Some([l.q, r.q])
 }
 
+/// An episode start command, checked against the arms, the configuration and the stack.
+struct StartSpec {
+    bag_name: String,
+    range: (f64, f64),
+    wire_mode: EpisodeMode,
+    mode: Mode,
+    method: MethodCode,
+    state: InitialState,
+}
+
+impl StartSpec {
+    fn check(
+        cmd: &EpisodeCommand,
+        checks: StartChecks<'_>,
+        io: &EpisodeIo<'_>,
+    ) -> Result<StartSpec, StartRefusal> {
+        if let Some(reason) = checks.latched {
+            return Err(StartRefusal::Latched(reason));
+        }
+        for arm in Arm::BOTH {
+            let mode = io.shared.arms[arm.index()].mode();
+            if mode != LoopMode::Holding {
+                return Err(StartRefusal::NotHolding {
+                    arm: arm.name(),
+                    mode: mode.name(),
+                });
+            }
+        }
+        let bag_name = cmd.bag.as_str().unwrap_or_default().to_owned();
+        let bag = io
+            .config
+            .bag(&bag_name)
+            .ok_or_else(|| StartRefusal::UnknownBag {
+                bag: bag_name.clone(),
+                known: io.config.bag_names().join(", "),
+            })?;
+        let wire_mode = EpisodeMode::decode(cmd.mode, Field::new("EpisodeCommand", "mode"))?;
+        let method = MethodCode::decode(cmd.method, Field::new("EpisodeCommand", "method"))?;
+        let state = InitialState::decode(cmd.state, Field::new("EpisodeCommand", "state"))?;
+        if let Some(measured) = checks.stack_bag
+            && !measured.eq_ignore_ascii_case(&bag_name)
+        {
+            return Err(StartRefusal::OtherBag {
+                measured: measured.to_owned(),
+                bag: bag_name,
+            });
+        }
+        if let Some(simulated) = checks.sim_state
+            && simulated != state
+        {
+            return Err(StartRefusal::OtherState {
+                simulated: simulated.name(),
+                state: state.name(),
+            });
+        }
+        Ok(StartSpec {
+            range: bag.gripper_distance_range_m(),
+            bag_name,
+            wire_mode,
+            mode: mode_of(wire_mode),
+            method,
+            state,
+        })
+    }
+
+    /// The episode's recording, under a name no earlier recording has.
+    fn recording(
+        &self,
+        id: u64,
+        config: &BilboConfig,
+        now: u64,
+    ) -> Result<Recording, StartRefusal> {
+        let dir = std::path::PathBuf::from(&config.control.recording_dir);
+        let path = unused_path(
+            &dir,
+            &format!(
+                "episode-{id}-{}-{}-{}-{}",
+                self.bag_name,
+                self.state.name(),
+                self.wire_mode.name(),
+                self.method.name()
+            ),
+        );
+        let e = &config.episode;
+        let info = bilbo_recording::EpisodeInfo::new(
+            id,
+            self.wire_mode,
+            &self.bag_name,
+            self.state,
+            self.method,
+            self.mode.budget(e),
+            bilbo_recording::Targets {
+                open_area_ratio: e.open_area_ratio,
+                open_volume_ratio: e.open_volume_ratio,
+                elongation_tolerance: e.elongation_tolerance,
+            },
+            now,
+        );
+        Recording::create(path, &info, config, now)
+    }
+}
+
 impl EpisodeRunner {
     /// A runner with no episode yet; `config` gives the gripper frames and the marker age
     /// bound.
@@ -219,50 +321,12 @@ impl EpisodeRunner {
         if self.run.is_some() {
             return Err(StartRefusal::AlreadyRunning);
         }
-        if let Some(reason) = checks.latched {
-            return Err(StartRefusal::Latched(reason));
-        }
-        for arm in Arm::BOTH {
-            let mode = io.shared.arms[arm.index()].mode();
-            if mode != LoopMode::Holding {
-                return Err(StartRefusal::NotHolding {
-                    arm: arm.name(),
-                    mode: mode.name(),
-                });
-            }
-        }
-        let bag_name = cmd.bag.as_str().unwrap_or_default().to_owned();
-        let bag = io
-            .config
-            .bag(&bag_name)
-            .ok_or_else(|| StartRefusal::UnknownBag {
-                bag: bag_name.clone(),
-                known: io.config.bag_names().join(", "),
-            })?;
-        let mode = EpisodeMode::decode(cmd.mode, Field::new("EpisodeCommand", "mode"))?;
-        let method = MethodCode::decode(cmd.method, Field::new("EpisodeCommand", "method"))?;
-        let state = InitialState::decode(cmd.state, Field::new("EpisodeCommand", "state"))?;
-        if let Some(measured) = checks.stack_bag
-            && !measured.eq_ignore_ascii_case(&bag_name)
-        {
-            return Err(StartRefusal::OtherBag {
-                measured: measured.to_owned(),
-                bag: bag_name,
-            });
-        }
-        if let Some(simulated) = checks.sim_state
-            && simulated != state
-        {
-            return Err(StartRefusal::OtherState {
-                simulated: simulated.name(),
-                state: state.name(),
-            });
-        }
+        let spec = StartSpec::check(cmd, checks, io)?;
         let settings = &io.config.episode;
         let engine = EpisodeEngine::new(
-            mode_of(mode),
+            spec.mode,
             settings,
-            bag.gripper_distance_range_m(),
+            spec.range,
             EngineTiming::from_settings(settings),
             now,
         )?;
@@ -272,52 +336,29 @@ impl EpisodeRunner {
         let id = self.episode_seq + 1;
         // The recording starts with the episode (the last one's is finished: the arms hold).
         self.finish_recording(now, true, io.shared);
-        let dir = std::path::PathBuf::from(&io.config.control.recording_dir);
-        let path = unused_path(
-            &dir,
-            &format!(
-                "episode-{id}-{bag_name}-{}-{}-{}",
-                state.name(),
-                mode.name(),
-                method.name()
-            ),
-        );
-        let info = bilbo_recording::EpisodeInfo::new(
-            id,
-            mode,
-            &bag_name,
-            state,
-            method,
-            mode_of(mode).budget(settings),
-            bilbo_recording::Targets {
-                open_area_ratio: settings.open_area_ratio,
-                open_volume_ratio: settings.open_volume_ratio,
-                elongation_tolerance: settings.elongation_tolerance,
-            },
-            now,
-        );
-        self.recording = Some(Recording::create(path, &info, io.config, now)?);
+        self.recording = Some(spec.recording(id, io.config, now)?);
         self.episode_seq = id;
         self.settled_pending = None;
         self.plan_pending = None;
+        let msg = format!(
+            "episode {id} started: bag {}, {} state, {} mode, {} method",
+            spec.bag_name,
+            spec.state.name(),
+            spec.wire_mode.name(),
+            spec.method.name()
+        );
         let run = Run {
             id,
             engine,
             bag: cmd.bag,
             // A fling is a DMP's: an episode asked to run "linear" flings with Opt-DMP.
-            fling_method: if method == MethodCode::Linear {
+            fling_method: if spec.method == MethodCode::Linear {
                 MethodCode::Opt
             } else {
-                method
+                spec.method
             },
             last_metrics: None,
         };
-        let msg = format!(
-            "episode {id} started: bag {bag_name}, {} state, {} mode, {} method",
-            state.name(),
-            mode.name(),
-            method.name()
-        );
         let context = run.context();
         self.run = Some(run);
         self.publish(io, EventKind::EpisodeStarted, context, None, &msg, now);
