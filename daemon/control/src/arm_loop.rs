@@ -21,6 +21,8 @@ use bilbo_control_core::{
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
 
+use bilbo_recording::SetpointRecord;
+
 use crate::handoff::{ArmShared, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared, TickRecord};
 
 /// Where setpoints go (the arm's setpoint blackboard).
@@ -223,7 +225,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                     tick: wake.tick,
                     deadline_ns: t_ns,
                     woke_ns: wake.woke_ns,
-                    setpoint: written,
+                    setpoint: written.as_ref().map(SetpointRecord::from),
                     arm_state: if last { fresh_state } else { None },
                 };
                 if mine.records.push(record).is_err() {

@@ -41,7 +41,7 @@ impl Recording {
     /// One arm tick.
     pub(crate) fn tick(&mut self, arm: bilbo_shm_types::Arm, r: &crate::handoff::TickRecord) {
         if let Some(sp) = &r.setpoint {
-            self.write(|rec| rec.setpoint(arm, sp));
+            self.write(|rec| rec.setpoint_record(arm, sp));
         }
         if let Some(st) = &r.arm_state {
             self.write(|rec| rec.arm_state(arm, st));

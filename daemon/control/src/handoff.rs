@@ -10,7 +10,7 @@
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
 
 use bilbo_control_core::{CommandedState, LoopStatsSnapshot, StopCause, StreamerError};
-use bilbo_shm_types::{ArmState, JOINTS, JointSetpoint, Joints, LoopMode};
+use bilbo_shm_types::{ArmState, JOINTS, Joints, LoopMode};
 use bilbo_trajectory::Violation;
 use crossbeam::queue::ArrayQueue;
 
@@ -102,8 +102,10 @@ pub enum RtEvent {
     AtRest,
 }
 
-/// One tick of one arm, for the recording and the status.
-#[derive(Debug, Clone, Copy)]
+/// One tick of one arm, for the recording and the status. The setpoint is kept as recorded,
+/// without the wire's repeated history: the queue holds seconds of these per arm, and with
+/// locked memory every slot is resident.
+#[derive(Debug, Clone)]
 pub struct TickRecord {
     /// The shared tick.
     pub tick: u64,
@@ -112,7 +114,7 @@ pub struct TickRecord {
     /// When the thread woke.
     pub woke_ns: u64,
     /// The setpoint written this tick (`None`: nothing was safe to send).
-    pub setpoint: Option<JointSetpoint>,
+    pub setpoint: Option<bilbo_recording::SetpointRecord>,
     /// The newest arm state read this tick (validated), if any had arrived.
     pub arm_state: Option<ArmState>,
 }

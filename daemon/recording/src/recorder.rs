@@ -194,11 +194,16 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// A setpoint the control sent to `arm`.
     pub fn setpoint(&mut self, arm: Arm, s: &JointSetpoint) -> Result<(), RecordError> {
+        self.setpoint_record(arm, &SetpointRecord::from(s))
+    }
+
+    /// A setpoint already in its recorded form (what a writer that buffers setpoints keeps).
+    pub fn setpoint_record(&mut self, arm: Arm, s: &SetpointRecord) -> Result<(), RecordError> {
         let topic = match arm {
             Arm::Left => Topic::SetpointLeft,
             Arm::Right => Topic::SetpointRight,
         };
-        self.write(topic, s.t_ns, &SetpointRecord::from(s))
+        self.write(topic, s.t_ns, s)
     }
 
     /// A state `arm` reported (the arm whose service it was read from).
