@@ -1,9 +1,10 @@
 //! The planner's limit envelope: the strictest of several arms' limits, shrunk by a margin.
 //!
 //! The paper plans one trajectory for both arms with "98 % of the strictest position, velocity and
-//! acceleration limits". Two traps (franka.md §1.5): position ranges must shrink about their
-//! centre (joints 4 and 6 are not symmetric about zero, so `0.98*q` would *widen* them), and the
-//! FR3's position-dependent velocity curve must stay part of the envelope.
+//! acceleration limits". Two traps (`docs/fci.md`, "The planner's envelope"): position ranges
+//! must shrink about their centre (joints 4 and 6 are not symmetric about zero, so `0.98*q`
+//! would *widen* them), and the FR3's position-dependent velocity curve must stay part of the
+//! envelope.
 
 use crate::robot::{JOINTS, JointLimits, VelocityCurve};
 
@@ -88,7 +89,7 @@ mod tests {
         let fer = RobotModel::Fer.limits();
         let fr3 = RobotModel::Fr3.limits();
         let env = strictest(&[&fer, &fr3], 0.98);
-        // franka.md §1.5, "98 % about centre" rows (4 decimals there).
+        // The strictest(fer, fr3) @ 98 % table of docs/fci.md (4 decimals there).
         let max = [2.6888, 1.7275, 2.8394, -0.1807, 2.7504, 3.7204, 2.8394];
         let min = [-2.6888, -1.7275, -2.8394, -3.0132, -2.7504, 0.5766, -2.8394];
         for j in 0..JOINTS {
@@ -119,7 +120,7 @@ mod tests {
 
     #[test]
     fn fr3_curve_at_the_edge_of_the_98_percent_box_matches_franka_md() {
-        // franka.md §1.3: upper dq limit at the q_max edge of the §1.5 98 % box.
+        // docs/fci.md: the FR3's upper dq limit at the q_max edge of the 98 % box.
         let fr3 = RobotModel::Fr3.limits();
         let edge = [2.6888, 1.7275, 2.8394, -0.1807, 2.7504, 3.7204, 2.8394];
         let expected = [0.557, 0.376, 0.486, 0.228, 1.075, 2.617, 2.126];

@@ -1,4 +1,4 @@
-//! Franka joint-limit profiles with the numbers of `reference/franka.md` §1.
+//! Franka joint-limit profiles (`docs/fci.md`, "Which robots, which tables").
 //!
 //! The numbers are facts from Franka's documentation (and, for the FR3 velocity curves, from the
 //! constants libfranka and the robot's own URDF use); they are kept in code rather than in the TOML
@@ -58,7 +58,7 @@ impl std::fmt::Display for RobotModel {
     }
 }
 
-/// The FR3's position-dependent velocity limit (franka.md §1.3):
+/// The FR3's position-dependent velocity limit (`docs/fci.md`, "The FR3's velocity curves"):
 /// `dq_max_i(q) = min(dq_max_i, max(0, -offset_i + sqrt(max(0, 2 ddq_dec_i (q_max_i - q_i)))))`
 /// and the mirrored lower curve. A fixed box is not safe near the joint limits of an FR3.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -112,8 +112,8 @@ impl VelocityCurve {
     }
 }
 
-/// Joint limits as the Franka controller checks them on a joint-position command (franka.md §1.6):
-/// position box, and velocity / acceleration / jerk from backward differences at 1 ms.
+/// Joint limits as the Franka controller checks them on a joint-position command: position box,
+/// and velocity / acceleration / jerk from backward differences at 1 ms (`docs/fci.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
     /// A name for messages ("fer", "fr3", "strictest(fer,fr3)@98%").
@@ -207,7 +207,7 @@ fn fr3_2024_limits() -> JointLimits {
         ddq_max: [10.0; JOINTS],
         dddq_max: [5000.0; JOINTS],
         // libfranka 0.11-0.15 `rate_limiting.h` constants, identical to the <limit> and
-        // <position_based_velocity_limits> of the FR3 URDF the robot reports (franka.md §1.3).
+        // <position_based_velocity_limits> of the FR3 URDF the robot reports.
         velocity_curve: Some(VelocityCurve {
             q_max: [2.7501, 1.7918, 2.9065, -0.1458, 2.8101, 4.5205, 3.0196],
             q_min: [

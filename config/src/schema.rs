@@ -228,8 +228,9 @@ impl Method {
     }
 }
 
-/// How the classical DMP's forcing term is scaled (dmp.md §6.1: the `g − y0` factor explodes when
-/// the goal is near the start, and reference code then silently zeroes the joint).
+/// How the classical DMP's forcing term is scaled (`docs/dmps.md`, "The classical DMP"): the
+/// `g − y0` factor explodes when the goal is near the start, where reference code silently
+/// zeroes the joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ForcingScaling {
     /// Ijspeert's `x (g − y0)`. A joint with |g − y0| below `min_goal_offset` is an error.

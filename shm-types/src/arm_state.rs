@@ -3,7 +3,7 @@
 //! Each arm process writes its [`ArmState`] into its own arm-state blackboard
 //! (`<prefix>/v1/arm/<arm>/state`) once per 1 ms tick, for the same reason the setpoints go
 //! through a blackboard (no allocation and no syscall per tick on either side; the arm's own loop
-//! is real-time too, franka.md §2: "in the loop: no allocation"). bilbo-control reads it every
+//! is real-time too, `docs/realtime.md`). bilbo-control reads it every
 //! tick; `seq` tells it whether the state is new and how many ticks it missed, and
 //! `last_setpoint_seq` which of its setpoints the arm actually applied.
 
@@ -34,25 +34,25 @@ wire_flags! {
     /// The errors an arm reports. Bits 0–40 are libfranka's 41 robot error flags **in
     /// libfranka's wire order** (`research_interface::robot::Error`, as `franka::ERROR_NAMES` of
     /// franka-rs 0.4 lists them; bit i = name i), so an FCI state's flags and the simulated
-    /// arm's (which raises the §1.7 ones under the same conditions, franka.md §1.6–1.7) go onto
+    /// arm's (which raises the streaming ones under the same conditions, `docs/fci.md`) go onto
     /// the wire unchanged. Bits 41–47 are left for future libfranka flags; bits 48+ are bilbo's
     /// own, raised by bilbo-arm, never by libfranka.
     pub struct ArmErrorFlags(u64) {
-        /// A measured joint position left its limits (replaces the FCI position flag since libfranka 0.15). (franka.md §1.7: relevant to joint-position streaming.)
+        /// A measured joint position left its limits (replaces the FCI position flag since libfranka 0.15). (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_POSITION_LIMITS_VIOLATION = 0, "joint_position_limits_violation";
         /// libfranka `cartesian_position_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         CARTESIAN_POSITION_LIMITS_VIOLATION = 1, "cartesian_position_limits_violation";
-        /// The robot's self-collision avoidance stopped it. (franka.md §1.7: relevant to joint-position streaming.)
+        /// The robot's self-collision avoidance stopped it. (Relevant to joint-position streaming, `docs/fci.md`.)
         SELF_COLLISION_AVOIDANCE_VIOLATION = 2, "self_collision_avoidance_violation";
-        /// A measured joint velocity exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        /// A measured joint velocity exceeded its limit. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_VELOCITY_VIOLATION = 3, "joint_velocity_violation";
         /// libfranka `cartesian_velocity_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         CARTESIAN_VELOCITY_VIOLATION = 4, "cartesian_velocity_violation";
         /// libfranka `force_control_safety_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         FORCE_CONTROL_SAFETY_VIOLATION = 5, "force_control_safety_violation";
-        /// An external joint torque exceeded the collision threshold. (franka.md §1.7: relevant to joint-position streaming.)
+        /// An external joint torque exceeded the collision threshold. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_REFLEX = 6, "joint_reflex";
-        /// An external Cartesian force exceeded the collision threshold. (franka.md §1.7: relevant to joint-position streaming.)
+        /// An external Cartesian force exceeded the collision threshold. (Relevant to joint-position streaming, `docs/fci.md`.)
         CARTESIAN_REFLEX = 7, "cartesian_reflex";
         /// libfranka `max_goal_pose_deviation_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         MAX_GOAL_POSE_DEVIATION_VIOLATION = 8, "max_goal_pose_deviation_violation";
@@ -60,15 +60,15 @@ wire_flags! {
         MAX_PATH_POSE_DEVIATION_VIOLATION = 9, "max_path_pose_deviation_violation";
         /// libfranka `cartesian_velocity_profile_safety_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         CARTESIAN_VELOCITY_PROFILE_SAFETY_VIOLATION = 10, "cartesian_velocity_profile_safety_violation";
-        /// The first command was not the current commanded position. (franka.md §1.7: relevant to joint-position streaming.)
+        /// The first command was not the current commanded position. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_POSITION_MOTION_GENERATOR_START_POSE_INVALID = 11, "joint_position_motion_generator_start_pose_invalid";
-        /// A commanded position outside the joint limits. (franka.md §1.7: relevant to joint-position streaming.)
+        /// A commanded position outside the joint limits. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_MOTION_GENERATOR_POSITION_LIMITS_VIOLATION = 12, "joint_motion_generator_position_limits_violation";
-        /// A commanded velocity (backward difference) outside the limits. (franka.md §1.7: relevant to joint-position streaming.)
+        /// A commanded velocity (backward difference) outside the limits. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_MOTION_GENERATOR_VELOCITY_LIMITS_VIOLATION = 13, "joint_motion_generator_velocity_limits_violation";
-        /// The commanded acceleration exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        /// The commanded acceleration exceeded its limit. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_MOTION_GENERATOR_VELOCITY_DISCONTINUITY = 14, "joint_motion_generator_velocity_discontinuity";
-        /// The commanded jerk exceeded its limit. (franka.md §1.7: relevant to joint-position streaming.)
+        /// The commanded jerk exceeded its limit. (Relevant to joint-position streaming, `docs/fci.md`.)
         JOINT_MOTION_GENERATOR_ACCELERATION_DISCONTINUITY = 15, "joint_motion_generator_acceleration_discontinuity";
         /// libfranka `cartesian_position_motion_generator_start_pose_invalid` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         CARTESIAN_POSITION_MOTION_GENERATOR_START_POSE_INVALID = 16, "cartesian_position_motion_generator_start_pose_invalid";
@@ -88,9 +88,9 @@ wire_flags! {
         FORCE_CONTROLLER_DESIRED_FORCE_TOLERANCE_VIOLATION = 23, "force_controller_desired_force_tolerance_violation";
         /// libfranka `start_elbow_sign_inconsistent` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         START_ELBOW_SIGN_INCONSISTENT = 24, "start_elbow_sign_inconsistent";
-        /// 20 or more consecutive command packets lost or late (franka.md §2). (franka.md §1.7: relevant to joint-position streaming.)
+        /// 20 or more consecutive command packets lost or late. (Relevant to joint-position streaming, `docs/fci.md`.)
         COMMUNICATION_CONSTRAINTS_VIOLATION = 25, "communication_constraints_violation";
-        /// The power limit was exceeded. (franka.md §1.7: relevant to joint-position streaming.)
+        /// The power limit was exceeded. (Relevant to joint-position streaming, `docs/fci.md`.)
         POWER_LIMIT_VIOLATION = 26, "power_limit_violation";
         /// libfranka `cartesian_motion_generator_joint_position_limits_violation` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         CARTESIAN_MOTION_GENERATOR_JOINT_POSITION_LIMITS_VIOLATION = 27, "cartesian_motion_generator_joint_position_limits_violation";
@@ -106,7 +106,7 @@ wire_flags! {
         CONTROLLER_TORQUE_DISCONTINUITY = 32, "controller_torque_discontinuity";
         /// libfranka `joint_p2p_insufficient_torque_for_planning` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         JOINT_P2P_INSUFFICIENT_TORQUE_FOR_PLANNING = 33, "joint_p2p_insufficient_torque_for_planning";
-        /// A joint torque left its range. (franka.md §1.7: relevant to joint-position streaming.)
+        /// A joint torque left its range. (Relevant to joint-position streaming, `docs/fci.md`.)
         TAU_J_RANGE_VIOLATION = 34, "tau_J_range_violation";
         /// libfranka `instability_detected` (not raised by joint-position streaming; kept so the bit order is libfranka's).
         INSTABILITY_DETECTED = 35, "instability_detected";

@@ -4,7 +4,7 @@
 //! `bilbo-trajectory`, run with the configured envelope. These ranges only separate "a number a
 //! correct peer could have sent" from garbage (uninitialised memory, a unit mix-up, 1e300), so that
 //! nothing downstream ever computes with such a value. Each bound is a few times the largest
-//! value any supported arm (FER, FR3) can reach (franka.md §1.1–1.2), so no legitimate message is
+//! value any supported arm (FER, FR3) can reach (`docs/fci.md`), so no legitimate message is
 //! ever rejected by them.
 
 use core::f64::consts::PI;

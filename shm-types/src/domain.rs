@@ -2,12 +2,12 @@
 //!
 //! An iceoryx2 domain is the pair (`global.prefix`, `global.root-path`): every file a node
 //! creates — `/dev/shm/<prefix>…` segments, `<root>/nodes`, `<root>/services` — carries it, and
-//! node listing and dead-node cleanup only see their own domain (iceoryx2.md §2.5). Tests give
-//! each case its own prefix ([`unique_test_prefix`]) so they can run in parallel without seeing
-//! each other; the harness hands the prefix to child processes.
+//! node listing and dead-node cleanup only see their own domain (`docs/shared-memory.md`). Tests
+//! give each case its own prefix ([`unique_test_prefix`]) so they can run in parallel without
+//! seeing each other; the harness hands the prefix to child processes.
 //!
 //! Nodes should always be created with an explicit config (`NodeBuilder::new().config(&cfg)`),
-//! so behaviour does not depend on `$PWD/config/iceoryx2.toml` or `$HOME` (iceoryx2.md §2.1).
+//! so behaviour does not depend on `$PWD/config/iceoryx2.toml` or `$HOME`.
 //! `Config::default()` is iceoryx2's built-in default and reads no file.
 
 use std::path::PathBuf;
@@ -76,7 +76,7 @@ pub fn unique_test_prefix() -> String {
 }
 
 /// Removes the `/dev/shm/<prefix>*global_mgmt` files a domain leaves behind after its last node
-/// is gone (16 bytes each, iceoryx2.md §7), and returns what it removed.
+/// is gone (16 bytes each, `docs/shared-memory.md`), and returns what it removed.
 ///
 /// Only for a domain that no process uses any more (a finished test): never for a live one,
 /// and never for the default `iox2_` domain (#601). Refuses the default prefix.

@@ -1,7 +1,7 @@
 //! Why a wire value was rejected, and exactly where.
 //!
-//! Everything read from shared memory is untrusted (DESIGN.md non-negotiable 4): a peer may be an
-//! older build, a Python tool, or a process that died half-way through writing. Validation names
+//! Everything read from shared memory is untrusted (`docs/architecture.md`, "Invariants"): a
+//! peer may be an older build, a Python tool, or a process that died half-way through writing. Validation names
 //! the message type, the field, the element (trajectory sample) and the index (joint, marker) of
 //! the first bad value, plus the value and the rule it broke. The error is `Copy` and never
 //! allocates, so the 1 kHz loop can validate — and even reject — without touching the heap.

@@ -45,7 +45,7 @@
 //!
 //! Per-tick data (setpoints, arm states) goes through blackboards because a blackboard update
 //! makes no heap allocation and no syscall, while every pub/sub loan allocates once in iceoryx2
-//! 0.10 (iceoryx2.md addendum, realtime.md §9). Each arm has its own setpoint and state
+//! 0.10 (`docs/shared-memory.md`). Each arm has its own setpoint and state
 //! blackboard: a blackboard has exactly one writer port, and each arm is driven by its own
 //! real-time thread (and ipc ports are `!Send`), so one service per arm keeps one writer per
 //! thread.
@@ -72,7 +72,7 @@
 //! # Python and other languages
 //!
 //! A `ctypes.Structure` with the same fields in the same order and a static
-//! `type_name()` returning `"bilbo::v1::<Name>"` reads these types (iceoryx2.md §3.1). For
+//! `type_name()` returning `"bilbo::v1::<Name>"` reads these types (`clients/python`). For
 //! the trajectory slice, iceoryx2 0.10.0's Python `Slice.len()` returns bytes, not elements
 //! (#1533): take the count from [`TrajectoryHeader::samples`] and build the array over the
 //! payload pointer.

@@ -3,7 +3,7 @@
 //! The mocap source (NatNet, file replay or the bag simulation) publishes one [`MarkerFrame`]
 //! per frame on `<prefix>/v1/markers`; bilbo-perception turns it into [`crate::BagMetricsMsg`].
 //!
-//! Fixed array, not a slice service: a BILBO bag carries 30–100 markers (perception.md §4), so
+//! Fixed array, not a slice service: a BILBO bag carries 30–100 markers, so
 //! [`MAX_MARKERS`] = 512 leaves ample room and a frame is a fixed 12.3 KB. A slice service would
 //! save a few KB per chunk but brings the per-publisher `initial_max_slice_len` sizing, the
 //! Python `Slice.len()` trap (#1533) and a user header, for nothing: at 120–360 Hz and 12 KB the

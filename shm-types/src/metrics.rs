@@ -1,6 +1,6 @@
 //! The bag metrics of one marker frame, as bilbo-perception publishes them.
 //!
-//! Mirrors `bilbo_metrics::BagMetrics` (perception.md §8). Every metric there is an
+//! Mirrors `bilbo_metrics::BagMetrics` (`docs/metrics.md`). Every metric there is an
 //! `Option<f64>`; on the wire it is an `f64` that is NaN when undefined **and** a bit in
 //! [`BagMetricsMsg::validity`], so "undefined" is never confused with a NaN that crept in by
 //! mistake: a set bit requires a finite, in-range value, a clear bit requires NaN. The two

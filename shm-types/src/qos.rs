@@ -1,7 +1,7 @@
 //! The quality-of-service settings of every bilbo service, in one place so all processes agree.
 //!
 //! iceoryx2 fixes a service's limits when it is created and, on `open`, checks only the values
-//! the opener sets explicitly (iceoryx2.md §1.4). Every bilbo process opens through
+//! the opener sets explicitly (`docs/shared-memory.md`). Every bilbo process opens through
 //! [`crate::open`], which sets all of these, so whichever process comes first creates the
 //! service with exactly these limits and the others verify them. (A Python tool that opens with
 //! the defaults still can; it just is not checked.)
@@ -19,7 +19,7 @@
 //!   newest sample replaces the oldest unread one), so a slow or stopped subscriber only loses
 //!   its own old samples and never stalls the publisher.
 //! - **Per-tick data goes through blackboards** (setpoints, arm states): one writer,
-//!   latest-value, no allocation or syscall per update (iceoryx2.md addendum, realtime.md §9).
+//!   latest-value, no allocation or syscall per update.
 //! - **Real-time readers see few ports**: a port joining or leaving makes the next
 //!   `send`/`receive` remap shared memory, so `max_subscribers`/`max_readers` are capped near
 //!   the number of processes that need them, plus room for one observer (bilboctl or a Python

@@ -8,12 +8,12 @@
 //!   `iox2 service list` show both.
 //! - **The iceoryx2 domain** ([`crate::domain`]: `global.prefix`, optionally `root-path`)
 //!   separates everything, including node listing and dead-node cleanup. Tests use a unique
-//!   domain each so they can run in parallel (iceoryx2.md §2.5, §7).
+//!   domain each so they can run in parallel (`docs/shared-memory.md`).
 //!
 //! The `v1` segment is [`crate::WIRE_VERSION`]: a build that speaks another wire version does
 //! not even find the services, instead of failing on `IncompatibleTypes`. A companion event
 //! service (wake-up) uses the *same* name as its data service: iceoryx2 identifies a service by
-//! name and messaging pattern together (iceoryx2.md §2.2).
+//! name and messaging pattern together (`docs/shared-memory.md`).
 
 use iceoryx2::prelude::ServiceName;
 

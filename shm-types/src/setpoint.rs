@@ -3,10 +3,11 @@
 //! bilbo-control writes one [`JointSetpoint`] per arm per 1 ms tick into that arm's setpoint
 //! blackboard (`<prefix>/v1/arm/<arm>/setpoint`, see [`crate::services`]), with
 //! `update_with_copy`: unlike a pub/sub loan, a blackboard update makes no heap allocation and no
-//! syscall (iceoryx2.md addendum; realtime.md §9), and it is torn-write safe with one writer.
+//! syscall (`docs/shared-memory.md`), and it is torn-write safe with one writer.
 //! It is latest-value semantics, which is what position streaming wants.
 //!
-//! How a reader uses `seq` (realtime.md §9): a `seq` equal to the last one read means "no new
+//! How a reader uses `seq` (`docs/shared-memory.md`, "Setpoints"): a `seq` equal to the last one
+//! read means "no new
 //! setpoint", never a new command — do not re-send the same `q` as fresh (the robot would
 //! differentiate it into a velocity step); extrapolate `q + dq·(t_now − t_ns)` or resample the
 //! held trajectory at `plan_id`/`sample`. A jump in `seq` means ticks were skipped. Put the
@@ -46,7 +47,7 @@ pub struct JointSetpoint {
     pub ddq: Joints,
     /// The positions of the [`SETPOINT_HISTORY`] setpoints before this one (`seq − 1` first;
     /// before the first setpoint, the first one's). A blackboard holds only the newest value, so
-    /// a reader that missed up to [`SETPOINT_HISTORY`] updates (realtime.md §9: a few per
+    /// a reader that missed up to [`SETPOINT_HISTORY`] updates (`docs/shared-memory.md`: a few per
     /// thousand on a shared VM, streaks of tens) rebuilds them exactly instead of losing them.
     pub q_history: [Joints; SETPOINT_HISTORY],
     /// Their `plan_id`s.

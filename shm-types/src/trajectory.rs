@@ -2,12 +2,12 @@
 //!
 //! bilbo-planner publishes each plan on `<prefix>/v1/trajectory`, a slice service
 //! `publish_subscribe::<[BimanualSample]>()` with [`TrajectoryHeader`] as the user header: one
-//! loan (one allocation) per *plan*, none per tick (iceoryx2.md §1.3, addendum). The publisher
+//! loan (one allocation) per *plan*, none per tick (`docs/shared-memory.md`). The publisher
 //! is created with `initial_max_slice_len(MAX_TRAJECTORY_SAMPLES)` and
 //! `AllocationStrategy::Static`, so the data segment is sized once and never reallocated (a
 //! reallocating strategy can lose the sample a subscriber has not mapped yet; iceoryx2 FAQ
 //! "Losing Dynamic Data"). bilbo-control keeps the accepted sample borrowed for the whole
-//! episode; it stays readable even if the planner dies (iceoryx2.md §2.4).
+//! episode; it stays readable even if the planner dies.
 //!
 //! [`validate_trajectory`] checks the header against the slice actually received; the FCI-exact
 //! limit check (`bilbo-trajectory`'s verifier) comes after it and is not this crate's job.
@@ -29,7 +29,7 @@ use crate::{JOINTS, Joints, WIRE_VERSION, validate};
 pub const MAX_TRAJECTORY_SAMPLES: usize = 30_000;
 /// The shortest trajectory: a motion has a start and an end.
 pub const MIN_TRAJECTORY_SAMPLES: usize = 2;
-/// The only sample period accepted: the Franka controller's 1 ms (franka.md §2). A different
+/// The only sample period accepted: the Franka controller's 1 ms (`docs/fci.md`). A different
 /// `dt_ns` would silently change the speed of every motion, so it is an error, not a parameter.
 pub const TRAJECTORY_DT_NS: u64 = 1_000_000;
 

@@ -20,7 +20,7 @@ fn bits_0_to_40_are_libfrankas_error_flags_in_wire_order() {
 
 #[test]
 fn the_streaming_errors_of_franka_md_are_there() {
-    // franka.md §1.7: the flags relevant to joint-position streaming.
+    // docs/fci.md, "Error names": the flags relevant to joint-position streaming.
     for name in [
         "joint_position_motion_generator_start_pose_invalid",
         "joint_motion_generator_position_limits_violation",

@@ -1,7 +1,7 @@
 """Checks of every message received, the same rules as the Rust side's ``validate()``.
 
-Shared memory is untrusted (DESIGN.md, non-negotiable 4): a peer may be an older build, a tool
-in another language, or a process that died half-way through writing. Each function takes a
+Shared memory is untrusted (docs/architecture.md, "Invariants"): a peer may be an older build, a
+tool in another language, or a process that died half-way through writing. Each function takes a
 private copy of a wire struct (``wire.copy_from_address``) and raises :class:`WireError` naming
 the type, field and index of the first bad value, the value and the rule; nothing invalid is
 ever handed to a script. The rules mirror ``shm-types/src/{metrics,episode,status,text}.rs``;

@@ -1,5 +1,5 @@
-//! The gate every bimanual trajectory passes before the daemon streams it (DESIGN.md
-//! non-negotiable 1).
+//! The gate every bimanual trajectory passes before the daemon streams it (the safety invariant,
+//! `docs/architecture.md`, "Invariants").
 //!
 //! Both arms move together, so their trajectories must have the same number of 1 kHz samples.
 //! Each arm's trajectory is verified with [`bilbo_trajectory::verify()`] against that arm's *own*

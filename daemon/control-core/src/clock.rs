@@ -1,8 +1,9 @@
-//! Time as a parameter: the loop's clock and sleeper behind a trait (realtime.md §7.1).
+//! Time as a parameter: the loop's clock and sleeper behind a trait (`docs/realtime.md`).
 //!
-//! The real implementation (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, realtime.md §2.1)
-//! lives in the daemon process; this core only ever sees a [`Clock`], and every test drives a
-//! [`SimClock`], so overruns, stale inputs and stop timing are tested exactly and without sleeping.
+//! The real implementation (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`) lives in the
+//! daemon process (`bilbo_process::rt`); this core only ever sees a [`Clock`], and every test
+//! drives a [`SimClock`], so overruns, stale inputs and stop timing are tested exactly and without
+//! sleeping.
 
 use std::cell::Cell;
 

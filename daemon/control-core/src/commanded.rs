@@ -1,6 +1,6 @@
 //! The last commanded state of an arm, as the Franka controller sees it.
 //!
-//! FCI differentiates the commanded positions by backward differences at 1 ms (franka.md §1.6),
+//! FCI differentiates the commanded positions by backward differences at 1 ms (`docs/fci.md`),
 //! so the velocity and acceleration that matter for the next command are those differences, not
 //! whatever a generator believed it was doing. They are read from the [`FciChecker`] that checked
 //! the stream, so the stop, the acceptance of a new plan and the robot agree on one state.

@@ -14,9 +14,9 @@
 //! - [`stats`]: preallocated latency histograms and their snapshot for the status service.
 //! - [`supervisor`]: when to stop (stale arm state, arm errors, lost heartbeats, signals).
 //!
-//! The safety invariant (DESIGN.md non-negotiable 1) rests on one rule kept everywhere here: a
-//! setpoint leaves the core only after the arm's [`bilbo_trajectory::FciChecker`] has accepted
-//! it, and a stop is used only after all its samples have passed a copy of that checker.
+//! The safety invariant (`docs/architecture.md`, "Invariants") rests on one rule kept everywhere
+//! here: a setpoint leaves the core only after the arm's [`bilbo_trajectory::FciChecker`] has
+//! accepted it, and a stop is used only after all its samples have passed a copy of that checker.
 
 pub mod acceptance;
 pub mod arm;

@@ -1,4 +1,4 @@
-//! The absolute-deadline 1 kHz schedule (realtime.md §2.1, ros2_control's overrun policy).
+//! The absolute-deadline 1 kHz schedule, with ros2_control's overrun policy (`docs/realtime.md`).
 //!
 //! Deadline `k` is `start + k·period`, never "last wake-up + period", so jitter does not
 //! accumulate and the phase is kept for hours. When the loop is late past one or more whole

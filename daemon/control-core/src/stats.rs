@@ -1,5 +1,5 @@
-//! Latency statistics of one real-time loop, preallocated (realtime.md §7.3, DESIGN.md
-//! non-negotiable 2).
+//! Latency statistics of one real-time loop, preallocated (`docs/realtime.md`, "What a tick may
+//! do").
 //!
 //! Mean and standard deviation hide the tail, so the loop keeps HDR histograms (3 significant
 //! digits, 1 ns .. 1 s) of its wake-up latency (wake-up minus deadline), its period error (the
@@ -115,7 +115,8 @@ pub struct LoopStats {
 impl LoopStats {
     /// Statistics of a loop with period `period_ns`; a wake-up later than
     /// `deadline_budget_ns` counts as a missed deadline (the period itself is the natural budget;
-    /// FCI's is tighter, realtime.md §2).
+    /// the robot's is tighter: a cycle without a new command is already a lost packet,
+    /// `docs/fci.md`).
     pub fn new(period_ns: u64, deadline_budget_ns: u64) -> Result<Self, StatsError> {
         if period_ns == 0 {
             return Err(StatsError::ZeroPeriod { period_ns });

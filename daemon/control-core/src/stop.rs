@@ -1,4 +1,4 @@
-//! The synchronised, jerk-limited stop of both arms (realtime.md §6.3, franka.md §6).
+//! The synchronised, jerk-limited stop of both arms (`docs/fci.md`, "Stops").
 //!
 //! A stop is a velocity-interface brake to `v = 0, a = 0` from the arm's last commanded state,
 //! planned with rsruckig (`Ruckig<7>`, `ControlInterface::Velocity`, `Synchronization::Time`) at a
@@ -89,7 +89,7 @@ impl StopDynamics {
         jerk_fraction: 0.9,
     };
 
-    /// The fallback: 98 % of the limits, the envelope the planner itself may use (franka.md §6).
+    /// The fallback: 98 % of the limits, the share the planner's envelope itself may use.
     pub const HARDEST: StopDynamics = StopDynamics {
         acceleration_fraction: 0.98,
         jerk_fraction: 0.98,

@@ -14,10 +14,11 @@
 //! never trips it, but the invariant must hold on every path: if a plan sample would violate, the
 //! streamer emits the synchronised stop instead (planned from the last *emitted* command, verified
 //! in full before its first sample) and reports the violation it prevented. In `Faulted` — no
-//! verified stop exists: the property tests never produced this from a state of an accepted plan,
-//! only from unverified motions whose next violation was already inevitable — the streamer emits
-//! the hold of the last command only if that passes the check too, and otherwise emits nothing ([`TickOutput::setpoint`] is `None`): the process then sends nothing,
-//! and the robot's own lost-packet rule stops the arm (realtime.md §6.3, last resort).
+//! verified stop exists, which the property tests reach only from unverified motions whose next
+//! violation was already inevitable, never from a state of an accepted plan — the streamer emits
+//! the hold of the last command only if that passes the check too, and otherwise emits nothing
+//! ([`TickOutput::setpoint`] is `None`): the process then sends nothing, and the robot's own
+//! lost-packet rule stops the arm, the last resort (`docs/realtime.md`).
 //!
 //! **Start together.** Both arms' streamers get the same `start_tick`; before it they hold (a
 //! stop requested before the start cancels the plan). A stop, once started, runs to rest whatever

@@ -1,10 +1,12 @@
-//! When to stop both arms: the supervisor's pure decision (realtime.md §7.2, §8.2 item 4).
+//! When to stop both arms: the supervisor's pure decision (`docs/realtime.md`, "When both arms
+//! stop").
 //!
 //! Every tick the supervisor thread gathers when it last saw each input (stamps on the loop's
 //! monotonic clock) and asks [`check`] whether anything calls for the synchronised stop. Staleness
-//! is judged from ages, not from duplicate counts (realtime.md §9), with configurable bounds; a
-//! heartbeat that is not needed in the current phase has no bound (`None`). A stamp that was
-//! never set, or that lies in the future of `now` (a mixed-up clock), counts as stale: fail safe.
+//! is judged from ages, not from duplicate counts (a blackboard read twice is not a lost sample),
+//! with configurable bounds; a heartbeat that is not needed in the current phase has no bound
+//! (`None`). A stamp that was never set, or that lies in the future of `now` (a mixed-up clock),
+//! counts as stale: fail safe.
 //!
 //! Several reasons can hold at once; the one reported is the likeliest root cause, in this order:
 //! an arm error, a stale arm state, a termination signal, the planner lost, perception lost, the
@@ -75,7 +77,7 @@ impl Freshness {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct SupervisorBounds {
     /// Largest age of an arm's state (ns). Franka aborts after 20 lost packets (20 ms); the
-    /// default 50 ms leaves room for a non-RT host's stalls (realtime.md §9) and is meant to be
+    /// default 50 ms leaves room for a non-RT host's stalls (tens of ms) and is meant to be
     /// tightened on the robot PC.
     pub max_arm_state_age_ns: u64,
     /// Largest age of the planner's heartbeat (ns), when the planner is needed.

@@ -1,4 +1,4 @@
-//! Nothing on the 1 kHz path allocates once it is constructed (DESIGN.md non-negotiable 2):
+//! Nothing on the 1 kHz path allocates once it is constructed (`docs/realtime.md`):
 //! `ArmStreamer::tick` while holding, streaming, starting a stop (planning and verifying it),
 //! preventing a violation and stopping; the fallback ladder; `StopPlanner::plan` and `time_optimal_duration`; the schedule with a `SimClock`;
 //! `LoopStats` recording and snapshots; the supervisor's check. Counted by a global allocator

@@ -296,7 +296,7 @@ fn bad_configurations_and_recordings_are_clear_errors() {
 #[test]
 fn bag_widths_set_the_gripper_distance() {
     let path = run(&synthetic_fling(&SyntheticFling::default()).unwrap());
-    // Bag E (0.53 m, perception.md): 0.51 m at the widest, 66 % of it when the hands gather.
+    // Bag E (0.53 m wide, docs/metrics.md): 0.51 m at the widest, 66 % of it when the hands gather.
     let d = path.gripper_distance_for_bag(0.53, 0.02).unwrap();
     assert!((d.iter().copied().fold(0.0, f64::max) - 0.51).abs() < 1e-12);
     assert!((d.iter().copied().fold(1.0, f64::min) - 0.66 * 0.51).abs() < 0.02);

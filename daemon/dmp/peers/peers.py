@@ -4,10 +4,10 @@
 jerk rows, in whitened variables) built with numpy and solved with the PyPI `clarabel` and `osqp`
 packages, plus the unconstrained rollouts of two Python DMP libraries on the same demo.
 
-Install the exact versions this was measured with (a venv outside the repo, e.g. /work/venv-peers):
+Install the exact versions this was measured with (a venv outside the repo, e.g. ../venv-peers):
 
-    python3 -m venv /work/venv-peers
-    /work/venv-peers/bin/pip install -r daemon/dmp/peers/requirements.txt
+    python3 -m venv ../venv-peers
+    ../venv-peers/bin/pip install -r daemon/dmp/peers/requirements.txt
     # i.e. pip install numpy==2.4.6 scipy==1.17.1 clarabel==0.11.1 osqp==1.1.3 \
     #      movement-primitives==0.9.1 pytransform3d==3.18.0 pydmps==0.2 threadpoolctl==3.8.0
 
@@ -19,12 +19,12 @@ never imports, vendors or links it.
 
 Run:
 
-    /work/venv-peers/bin/python daemon/dmp/peers/peers.py --data-dir /work/shared/data --repeats 5
+    ../venv-peers/bin/python daemon/dmp/peers/peers.py --data-dir ../shared/data --repeats 5
 
 Prints one JSON object on stdout (progress goes to stderr). Every `*_ms` figure is the median of
 `--repeats` runs of that stage (all repeats are under "repeats_ms"). What is timed:
 - fit_ms: basis matrix at 5001 phases + Householder QR least squares (no rank truncation, as
-  MATLAB's `\\` and dmp.md §8) of all 7 joints of A_UC_Opt_joint_10l_bag_flip.csv.
+  MATLAB's `\\`, docs/dmps.md) of all 7 joints of A_UC_Opt_joint_10l_bag_flip.csv.
 - qp_build_ms: basis + derivatives at 200/400/2 phases, SVD whitening, per-joint A_z, b, q_z and
   their CSC forms for both solvers, 7 joints (qp_build_both_arms_ms: 14).
 - clarabel_ms: DefaultSolver setup + solve of the 7 whitened QPs (6 equalities + 3200
@@ -115,7 +115,7 @@ def phi_only(xs, n=KERNELS, width=WIDTH):
     centres = np.arange(n) * dc
     h = 1.0 / (width * dc) ** 2
     a = xs[:, None] - centres[None, :]
-    # Same expression (and rounding) as `basis`: with weights ~4e10 (dmp.md §8), a different
+    # Same expression (and rounding) as `basis`: with weights ~4e10, a different
     # rounding of phi between fit and evaluation alone shows up as ~1e-6 rad.
     e = np.exp(-h * a * a)
     return e / e.sum(axis=1, keepdims=True)
@@ -123,7 +123,7 @@ def phi_only(xs, n=KERNELS, width=WIDTH):
 
 def fit(positions):
     """Least-squares GMP weights (n x joints) of samples at linspace(0, 1, len): Householder QR
-    (LAPACK dgeqrf, no pivoting, no rank cut) + back substitution (dmp.md §8 item 1)."""
+    (LAPACK dgeqrf, no pivoting, no rank cut) + back substitution (docs/dmps.md, "Opt-DMP")."""
     xs = np.linspace(0.0, 1.0, positions.shape[0])
     a = phi_only(xs)
     q, r = scipy.linalg.qr(a, mode="economic")
@@ -236,7 +236,7 @@ def build_arms(w_arms):
 
 def build_unwhitened(w):
     """The same QP in the original weights u (P = PoᵀPo + 1e-8 I, q = -Poᵀ(Po w0), rows not
-    whitened), two-sided, for OSQP only: Clarabel stalls on this form (dmp.md §8 item 3)."""
+    whitened), two-sided, for OSQP only: Clarabel stalls on this form (docs/dmps.md, whitening)."""
     sh = shared_matrices()
     p = scipy.sparse.csc_matrix(np.triu(sh["po"].T @ sh["po"] + RIDGE * np.eye(KERNELS)))
     return p, [joint_problem(sh, w[:, j], j, space="u") for j in range(JOINTS)]
@@ -365,7 +365,7 @@ def default_data_dir():
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--data-dir", default=default_data_dir(), help="the shared/data folder")
+    ap.add_argument("--data-dir", default=default_data_dir(), help="the data folder")
     ap.add_argument("--repeats", type=int, default=5, help="timed repeats per stage (median)")
     ap.add_argument(
         "--mp-weights",

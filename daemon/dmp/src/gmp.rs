@@ -106,8 +106,8 @@ impl GmpBasis {
     }
 
     /// Least-squares weights for samples `ys` at phases `xs`, by Householder QR with no rank
-    /// truncation (dmp.md §8: the 80-kernel basis has condition number ~1e16, and a truncating
-    /// solve leaves mrad errors at the endpoints).
+    /// truncation (`docs/dmps.md`: the 80-kernel basis has a condition number of about 1e16, and
+    /// a truncating solve leaves mrad errors at the endpoints).
     pub fn fit(&self, xs: &[f64], ys: &[DVector<f64>]) -> Option<Vec<DVector<f64>>> {
         let a = self.matrix(xs);
         let qr = a.qr();

@@ -3,10 +3,10 @@
 //! the limits, one QP per joint (the coupled problem is block-diagonal), joints in parallel,
 //! solved with Clarabel.
 //!
-//! Three changes make it exact and fast (dmp.md §8, measured there):
+//! What makes it exact and fast (`docs/dmps.md`, "Opt-DMP"):
 //! - **Whitening.** Clarabel stalls on the literal QP (Hessian eigenvalues span 1e-8..1e2). With
 //!   the objective's regressor Po = U S Vᵀ and u = T z, T = V (S² + ε)^(−1/2), the Hessian becomes
-//!   the identity and the problem solves in ~15 iterations to the same optimum.
+//!   the identity and the problem solves in a few interior-point iterations to the same optimum.
 //! - **Constraint generation.** Few rows are active at the optimum; start from the six endpoint
 //!   equalities, add the worst sample of each run of violations, re-solve until none is left.
 //! - **The execution grid.** By default the constraints are the quantities the Franka controller

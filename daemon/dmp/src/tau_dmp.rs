@@ -1,8 +1,8 @@
 //! tau-DMP: slow the whole classical DMP down uniformly (τ = k·τ0) until the executed trajectory
 //! respects every limit. With constant τ the path is fixed and ẏ ∝ 1/k, ÿ ∝ 1/k², jerk ∝ 1/k³,
-//! so the k = 1 rollout gives a closed-form starting factor (dmp.md §2); Euler discretisation and
-//! the FR3's position-dependent curves make it approximate, so each candidate is verified and k
-//! raised until it passes. Position limits cannot be fixed by slowing down.
+//! so the k = 1 rollout gives a closed-form starting factor (`docs/dmps.md`, "tau-DMP"); Euler
+//! discretisation and the FR3's position-dependent curves make it approximate, so each candidate
+//! is verified and k raised until it passes. Position limits cannot be fixed by slowing down.
 
 use bilbo_config::TauConfig;
 use bilbo_trajectory::{JointTrajectory, Joints, Quantity, RestTolerance, Verification};

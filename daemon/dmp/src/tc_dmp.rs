@@ -1,7 +1,7 @@
 //! TC-DMP: temporal coupling of the classical DMP (Dahlin & Karayiannidis 2021) for velocity and
-//! acceleration limits, reproduced in structure from the authors' discrete law (dmp.md §3.3, the
-//! "law-first" order of their MATLAB simulation), and the offline search BILBO did by hand:
-//! raise γ_a until the executed trajectory violates nothing.
+//! acceleration limits, reproduced in structure from the authors' discrete law (`docs/dmps.md`,
+//! "TC-DMP"; the "law-first" order of their MATLAB simulation), and the offline search BILBO
+//! did by hand: raise γ_a until the executed trajectory violates nothing.
 //!
 //! The law only re-times the DMP's path; it bounds velocity exactly and acceleration only when
 //! the bounds are compatible, which is why the result is verified and γ_a searched.

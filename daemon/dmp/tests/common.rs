@@ -1,4 +1,5 @@
-//! Shared helpers for the golden tests: read the numeric CSVs of `../shared/data`.
+//! Shared helpers for the golden tests: read the numeric CSVs of the data folder beside the
+//! checkout (`../shared/data`, or `$BILBO_DATA_DIR`).
 #![allow(dead_code, clippy::unwrap_used)]
 
 use std::path::Path;

@@ -93,7 +93,8 @@ fn opt_dmp_reproduces_the_authors_and_passes_where_theirs_fails() {
             s.rows,
             s.status
         );
-        // dmp.md §8: the exact optimum is within 1.2e-4..5.4e-4 rad of the authors' OSQP iterate.
+        // The exact optimum is within about 5.4e-4 rad of the authors' OSQP iterate
+        // (daemon/dmp/peers/README.md); 1e-3 leaves room.
         assert!(diff < 1e-3, "joint {}: {diff}", j + 1);
         assert_eq!(s.status, "Solved");
         // Endpoint equalities: start and goal of the unconstrained fit, at rest.
@@ -127,7 +128,7 @@ fn opt_dmp_reproduces_the_authors_and_passes_where_theirs_fails() {
         paper_v.violations
     );
     // The authors' trajectory overshoots the 98 % acceleration target between constraint points
-    // (dmp.md §8: 1.00693) — the verifier must see that.
+    // (1.00693 of it, daemon/dmp/peers/README.md) — the verifier must see that.
     let f = theirs_v
         .first_violation
         .expect("the authors' output exceeds 98 %");

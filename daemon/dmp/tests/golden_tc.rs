@@ -1,5 +1,6 @@
 //! Golden tests: our classical DMP and TC law against the outputs of Dahlin & Karayiannidis' own
-//! Python code (`../shared/data/tc-dmp-golden`, law-first order = dmp.md §3.3).
+//! Python code (`tc-dmp-golden` in the data folder beside the checkout, `../shared/data` or
+//! `$BILBO_DATA_DIR`; the law-first order of `docs/dmps.md`, "TC-DMP").
 #![allow(clippy::unwrap_used)]
 
 mod common;

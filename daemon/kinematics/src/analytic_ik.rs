@@ -2,7 +2,8 @@
 //!
 //! The Franka arm has seven joints, so a TCP pose leaves one degree of freedom; fixing q7 (the
 //! flange roll) leaves a 6-DOF problem that splits, as He & Liu show, into plane geometry. This
-//! is a re-derivation from that geometry (`franka.md` §3.2), not a port of the reference code:
+//! is a re-derivation from that geometry (`docs/fci.md`, "Kinematics"), not a port of the
+//! reference code:
 //!
 //! 1. **Wrist frame.** The tool pose is turned into the flange pose. With q7 fixed, frame 6 is
 //!    known completely: `y6 = −z7` (the last twist is +π/2), `x6 = R_F·(cos q7, −sin q7, 0)`,

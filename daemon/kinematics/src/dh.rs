@@ -1,7 +1,7 @@
 //! The Franka arm's modified Denavit–Hartenberg table (Craig's convention).
 //!
 //! The FER (Panda) and the FR3 share this chain exactly (Franka's "Robot and interface
-//! specifications"; reference note `franka.md` §3.1), so one table serves both arms; only their
+//! specifications"; `docs/fci.md`, "Kinematics"), so one table serves both arms; only their
 //! joint limits differ (see [`crate::JointLimits`]).
 //!
 //! Each row gives the transform from frame `i-1` to frame `i` as
@@ -57,7 +57,7 @@ impl DhRow {
 
 const HALF_PI: f64 = std::f64::consts::FRAC_PI_2;
 
-/// Frames 1..7 of the FER and the FR3 (Franka docs; `franka.md` §3.1).
+/// Frames 1..7 of the FER and the FR3 (Franka's documentation; `docs/fci.md`, "Kinematics").
 pub const FRANKA_DH: [DhRow; 7] = [
     DhRow {
         a: 0.0,

@@ -76,7 +76,7 @@ mod tests {
 
     #[test]
     fn flange_position_matches_the_reference_note() {
-        // franka.md §3.1 and the golden README: (0.65035, -0.00526, 0.59950) m.
+        // The flange position of docs/fci.md, "Kinematics": (0.65035, -0.00526, 0.59950) m.
         let q = [0.3, 0.2, -0.4, -1.5, 0.6, 2.0, -0.7];
         let p = flange_pose(&q).translation.vector;
         assert!((p.x - 0.65035).abs() < 5e-6, "{p}");

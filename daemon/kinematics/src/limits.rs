@@ -25,7 +25,7 @@ pub struct JointLimits {
 }
 
 impl JointLimits {
-    /// FER (Panda) limits, unchanged since 2018 (Franka docs; `franka.md` §1.1).
+    /// FER (Panda) limits, unchanged since 2018 (Franka's documentation; `docs/fci.md`).
     pub const FER: JointLimits = JointLimits {
         q_min: [
             -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
@@ -34,9 +34,9 @@ impl JointLimits {
     };
 
     /// FR3 limits of the Franka docs from 2022-08-31 to 2025-10-13, the table the BILBO paper
-    /// used; the same values as franka_description's `fr3/joint_limits.yaml` (`franka.md`
-    /// §1.2a). Newer docs and the robot's own URDF differ slightly (§1.2b, §1.3): the project
-    /// takes the robot's values from its configuration, this constant is a default.
+    /// used; the same values as franka_description's `fr3/joint_limits.yaml`. Franka's newer
+    /// table and the robot's own URDF differ slightly (`docs/fci.md`): the project takes the
+    /// robot's values from its configuration, this constant is a default.
     pub const FR3: JointLimits = JointLimits {
         q_min: [-2.7437, -1.7837, -2.9007, -3.0421, -2.8065, 0.5445, -3.0159],
         q_max: [2.7437, 1.7837, 2.9007, -0.1518, 2.8065, 4.5169, 3.0159],
@@ -124,7 +124,7 @@ impl JointLimits {
     /// The box shrunk to `fraction` of each range **about the range's centre**.
     ///
     /// Not `fraction · q_max`: joints 4 and 6 have ranges that are not symmetric about zero, and
-    /// scaling their limits towards zero *widens* the range on one side (`franka.md` §1.5).
+    /// scaling their limits towards zero *widens* the range on one side (`docs/fci.md`).
     ///
     /// # Errors
     /// [`KinematicsError::InvalidParameter`] unless `0 < fraction <= 1`.
@@ -191,7 +191,8 @@ mod tests {
 
     #[test]
     fn shrinking_about_centre_keeps_asymmetric_ranges_inside() {
-        // franka.md §1.5: strictest box, 98 % about centre: J4 [-3.0132, -0.1807], J6 [0.5766, 3.7204].
+        // docs/fci.md, strictest box at 98 % about centre:
+        // J4 [-3.0132, -0.1807], J6 [0.5766, 3.7204].
         let strictest = JointLimits::FER.intersection(&JointLimits::FR3).unwrap();
         let box98 = strictest.shrunk_about_centre(0.98).unwrap();
         assert!(

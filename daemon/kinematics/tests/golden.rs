@@ -1,6 +1,7 @@
-//! Golden tests against the He & Liu reference outputs in `shared/data/franka-ik-golden`
-//! (see its README): FK against its modified-DH poses, IK against the reference's solutions
-//! where the reference is right, and FK(IK(pose)) = pose where it is known to fail.
+//! Golden tests against the He & Liu reference outputs in `franka-ik-golden` of the data folder
+//! beside the checkout (`../shared/data`, or `$BILBO_DATA_DIR`): FK against its modified-DH
+//! poses, IK against the reference's solutions where the reference is right, and
+//! FK(IK(pose)) = pose where it is known to fail.
 
 mod common;
 

@@ -81,7 +81,7 @@ fn fr3_flange_matches_the_urdf_through_k() {
 
 #[test]
 fn fer_and_fr3_urdfs_describe_the_same_chain() {
-    // franka.md §3.1: the same flange position at this configuration from both URDFs.
+    // One chain for both robots (docs/fci.md): the same flange position from both URDFs.
     let q = [0.3, 0.2, -0.4, -1.5, 0.6, 2.0, -0.7];
     let (_, p_fer) = k_flange(&flange_chain(franka::model::FER_URDF), &q);
     let (_, p_fr3) = k_flange(&flange_chain(franka::model::FR3_URDF), &q);

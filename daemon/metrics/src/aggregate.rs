@@ -19,7 +19,7 @@ use crate::MetricsError;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AggregationConfig {
-    /// Window length N in frames (perception.md §4 suggests 10–30 at 120 Hz).
+    /// Window length N in frames (10–30 at 120 Hz is a third of a second or less of settling).
     pub frames: usize,
     /// Frames older than this (s) relative to the newest leave the window, so a stall in the
     /// stream never mixes old and new states.

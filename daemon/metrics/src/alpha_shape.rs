@@ -4,9 +4,9 @@
 //! builds the result with `polygonize(perimeter edges)` + `unary_union`, which returns every
 //! bounded face of the kept edges: **enclosed holes are filled**. For a round rim that matters
 //! most — the opening in the middle of the marker ring *is* such a hole, so summing only the kept
-//! triangles would give about a third of the area (perception.md §0 item 2, §1).
+//! triangles would give only part of the opening (`docs/metrics.md`, step 10).
 //!
-//! Equivalent rule used here (checked against alphashape on 1,500 cases, perception.md §1):
+//! Equivalent rule used here (golden-tested against alphashape, `tests/golden.rs`):
 //! flood-fill the rejected triangles from those on the convex hull, crossing only edges between
 //! two rejected triangles; the area is the sum of every triangle the fill does not reach
 //! (accepted triangles plus enclosed holes). It does not depend on how co-circular points are

@@ -50,7 +50,8 @@ const fn builtin(
 }
 
 // Sources: bilbo_bag `SupportScripts/ROS_BagMetrics.py` (W, k, b) and
-// `franka_david/scripts/full_bag_pipeline.py` (A_max, V_max); perception.md §0 and §5.
+// `franka_david/scripts/full_bag_pipeline.py` (A_max, V_max) of the authors' code; the table is
+// in docs/metrics.md.
 /// Bag A of the paper (the demonstration bag).
 pub const BAG_A: BagProfile = builtin("A", 0.38, -0.0443, 24.281, 220.0, 6.0);
 /// Bag B of the paper.
@@ -158,7 +159,7 @@ mod tests {
         for b in &BUILTIN_BAGS {
             b.validate().unwrap();
         }
-        // alpha reaches 0 at A_CH = b/|k|: 548 cm² for bag A (perception.md §1).
+        // alpha reaches 0 at A_CH = b/|k|: 548 cm² for bag A (docs/metrics.md, step 9).
         assert!((BAG_A.alpha_b / -BAG_A.alpha_k - 548.1).abs() < 0.1);
     }
 

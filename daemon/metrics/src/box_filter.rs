@@ -1,4 +1,4 @@
-//! The median box filter of BILBO (perception.md §4, step 1).
+//! The median box filter of BILBO (`docs/metrics.md`, step 3).
 //!
 //! A point is dropped if it lies further than W from the median in either horizontal axis. The
 //! median is robust to a few far-away reflections, and W is the bag width, so every marker of a

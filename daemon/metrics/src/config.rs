@@ -15,7 +15,7 @@ use crate::transform::RigidTransform;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MetricsMode {
-    /// Exactly the authors' pipeline (perception.md §8): median box filter, 1 mm duplicate drop,
+    /// Exactly the authors' pipeline (`docs/metrics.md`): median box filter, 1 mm duplicate drop,
     /// mid-height rim split, fixed axis swap. The paper's thresholds apply.
     #[default]
     BilboCompatible,
@@ -56,7 +56,8 @@ impl Default for MetricsConfig {
     }
 }
 
-/// Parameters of the robust mode (perception.md §4, "a sensible robust detector").
+/// Parameters of the robust mode (`docs/metrics.md`): what replaces each fragile step of the
+/// authors' pipeline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobustParams {

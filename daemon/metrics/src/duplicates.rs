@@ -31,7 +31,7 @@ fn close_pairs(points: &[[f64; 3]], radius: f64) -> Vec<(usize, usize)> {
     pairs
 }
 
-/// BILBO's rule (perception.md §8 step 3): drop point i if any *earlier* point j < i of the
+/// BILBO's rule (`docs/metrics.md`, step 4): drop point i if any *earlier* point j < i of the
 /// input — dropped or not — is closer than `threshold`. A chain a–b–c with 0.7 mm steps therefore
 /// loses both b and c, although a and c are 1.4 mm apart. Returns the kept points (in order) and
 /// the number dropped.

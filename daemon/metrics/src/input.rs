@@ -1,8 +1,8 @@
 //! Input cleaning: which marker positions are usable at all.
 //!
-//! Mocap frames are untrusted (DESIGN.md non-negotiable 4): a NaN from a lost marker, an infinite
-//! or absurd coordinate from a corrupt sample. They are dropped and counted here, so the geometry
-//! below only ever sees finite, physically plausible numbers.
+//! Mocap frames are untrusted input: a NaN from a lost marker, an infinite or absurd coordinate
+//! from a corrupt sample. They are dropped and counted here, so the geometry below only ever sees
+//! finite, physically plausible numbers.
 
 /// Coordinates smaller than this in magnitude are set to exactly 0. Spade rejects non-zero values
 /// below 2^-142 (its exact predicates would underflow); anything under a femtometre is far below

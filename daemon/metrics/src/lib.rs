@@ -5,7 +5,7 @@
 //! alpha-shape area with the exact semantics of the Python `alphashape` 1.3.1 the authors used
 //! (enclosed holes filled: the opening of a round rim is such a hole), the directed elongation,
 //! the ratios to the demonstration maxima and the "open"/"refine" decisions; plus AutoBag-style
-//! comparison fields. The specification is `shared/reference/perception.md` §8.
+//! comparison fields. `docs/metrics.md` describes the pipeline step by step.
 //!
 //! Two modes ([`MetricsMode`]): the default, BILBO-compatible, reproduces the authors' pipeline
 //! (golden-tested against it to 1e-9), so the paper's thresholds keep their meaning; the robust

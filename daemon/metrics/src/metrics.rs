@@ -1,4 +1,4 @@
-//! The bag metrics of one marker cloud, and the pipeline that computes them (perception.md §8).
+//! The bag metrics of one marker cloud, and the pipeline that computes them (`docs/metrics.md`).
 //!
 //! Stages, in order: clean the input → transform to the robot frame → median box filter →
 //! duplicates (BILBO drop or robust merge) → outliers (robust only) → rim split → volume of the

@@ -1,4 +1,4 @@
-//! Outlier removal of the robust mode (perception.md §4, "a sensible robust detector", step 4).
+//! Outlier removal of the robust mode (`docs/metrics.md`, step 5).
 //!
 //! BILBO's box filter ignores height, so a gripper marker or a reflection above the bag survives
 //! and moves the rim split. These filters remove such points. A frame has at most a few hundred

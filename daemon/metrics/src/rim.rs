@@ -32,7 +32,7 @@ fn split_between(heights: &[f64], lo: f64, hi: f64, flat_spread: f64) -> RimSpli
     }
 }
 
-/// BILBO (perception.md §8 step 4): all rim if max − min < 10 cm, else rim iff strictly closer to
+/// BILBO (`docs/metrics.md`, step 6): all rim if max − min < 10 cm, else rim iff strictly closer to
 /// the maximum than to the minimum. An empty input gives an empty, non-flat split.
 pub(crate) fn split_mid_height(heights: &[f64]) -> RimSplit {
     if heights.is_empty() {

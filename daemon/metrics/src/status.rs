@@ -1,6 +1,6 @@
 //! Status flags: what happened to a frame on its way to the metrics.
 //!
-//! Every degenerate case of the pipeline (perception.md §8) sets a flag instead of panicking or
+//! Every degenerate case of the pipeline (`docs/metrics.md`) sets a flag instead of panicking or
 //! silently producing a number, so a consumer can tell "the bag is closed" from "the rim could not
 //! be seen". The names are part of the wire/recording format: they are stable, snake_case, and
 //! serialised as a list of names (never as raw bits, so adding a flag never changes an old one).

@@ -2,7 +2,7 @@
 //!
 //! # Why the `natnet` crate and not an own parser
 //!
-//! `natnet` 0.1.0 (perception.md §5) decodes NatNet 3.0, 3.1, 4.0 and 4.1 frame-of-data
+//! `natnet` 0.1.0 (`docs/natnet.md`) decodes NatNet 3.0, 3.1, 4.0 and 4.1 frame-of-data
 //! packets (the layouts Motive 2.x–3.x streams), unicast and multicast alike, labeled and
 //! unlabeled markers, with a bounds-checked reader: every count is checked against the bytes
 //! left before anything is allocated, truncated or garbage input is an [`natnet::Error`], never
@@ -28,7 +28,7 @@
 //!    other than frame-of-data (MODELDEF, message strings, replies on the unicast command
 //!    socket) are [`Datagram::Other`], not errors.
 //! 3. **Markers**: every entry of the frame's labeled-marker list — labeled and unlabeled
-//!    (params bit `0x10`), as the authors' ROS driver did (perception.md §4) — or only one kind
+//!    (params bit `0x10`), as the authors' ROS driver did — or only one kind
 //!    ([`MarkerSelection`]). Entries flagged occluded (params bit `0x01`) are skipped and
 //!    counted: their position is Motive's guess, not a measurement. The legacy "other markers"
 //!    list is not used (NatNet 3+ reports unlabeled markers in the labeled list; using both

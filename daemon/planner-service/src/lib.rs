@@ -1,4 +1,5 @@
-//! The library behind `bilbo-planner`, the planner process (DESIGN.md, "Processes").
+//! The library behind `bilbo-planner`, the planner process (`docs/architecture.md`, "The
+//! processes").
 //!
 //! The binary is a thin shell that wires this library to iceoryx2; everything it decides is
 //! here, pure (no IPC, no threads, no clock of its own) and tested:

@@ -4,8 +4,9 @@
 //! iceoryx2 0.10 has no access-rights management: only the user that created a domain's
 //! resources can open them, because it creates its shared memory `0600`, its static files
 //! `0400` and its directories `0750` — with one exception, the domain's `*.global_mgmt` segment
-//! in `/dev/shm`, created `0666` (iceoryx2.md §2.3, iceoryx2 #1810), which any local user could
-//! overwrite. So the stack's boundary is its Unix user, and this module makes that explicit:
+//! in `/dev/shm`, created `0666` (iceoryx2 #1810, `docs/shared-memory.md`), which any local
+//! user could overwrite. So the stack's boundary is its Unix user, and this module makes that
+//! explicit:
 //!
 //! - [`check_configured_user`]: with `access.user` set, a process running as anyone else
 //!   refuses to start (a lab member who starts `bilbo-control` by hand would otherwise make a

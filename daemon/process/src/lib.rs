@@ -3,8 +3,8 @@
 //! - [`access`]: who may join a stack (its Unix user), checked before a node is created, and
 //!   the domain's shared memory restricted to that user after.
 //! - [`node`]: an iceoryx2 node in the stack's domain, with iceoryx2's own signal handling off
-//!   (iceoryx2.md trap 8: a node that handles SIGTERM itself swallows it unless `wait` is
-//!   polled; we poll our own flag instead).
+//!   (a node that handles SIGTERM itself swallows it unless `wait` is polled; we poll our own
+//!   flag instead, `docs/shared-memory.md`).
 //! - [`signals`]: SIGTERM/SIGINT as a flag the loops poll (signal-hook).
 //! - [`heartbeat`]: publishing one's own heartbeat and watching the peers'.
 //! - [`rt`]: the real-time side of a 1 kHz thread: CLOCK_MONOTONIC, `clock_nanosleep` with

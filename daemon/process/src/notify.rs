@@ -1,4 +1,4 @@
-//! systemd's notify protocol (`Type=notify`, realtime.md §3): `READY=1` once the loops run,
+//! systemd's notify protocol (`Type=notify`, `docs/realtime.md`): `READY=1` once the loops run,
 //! `WATCHDOG=1` while they are alive, `STATUS=` lines, `STOPPING=1`. Every call is a no-op
 //! when `NOTIFY_SOCKET` is unset, so the same binary runs outside systemd. Each call formats a
 //! string and opens a socket: never from a real-time thread.

@@ -1,4 +1,4 @@
-//! The real-time side of a 1 kHz thread (realtime.md §2): CLOCK_MONOTONIC, absolute-deadline
+//! The real-time side of a 1 kHz thread (`docs/realtime.md`): CLOCK_MONOTONIC, absolute-deadline
 //! sleeps, SCHED_FIFO, `mlockall`, CPU affinity, stack prefaulting and `/dev/cpu_dma_latency`.
 //!
 //! Each request is tried and its outcome reported ([`RtReport`]): a lab PC without the
@@ -172,7 +172,7 @@ fn prefault_stack(kib: usize) {
 }
 
 /// Holds `/dev/cpu_dma_latency` at 0 while alive (the CPU does not enter deep idle states, as
-/// cyclictest does by default; realtime.md §9: it decides the comparison on a VM).
+/// cyclictest does by default; on a virtual machine it decides the comparison, `docs/realtime.md`).
 #[derive(Debug)]
 pub struct CpuDmaLatency {
     _file: File,

@@ -1,5 +1,5 @@
 //! Episode recordings: every episode to one MCAP file that stays readable when the process is
-//! killed (DESIGN.md non-negotiable 3), and the reports rendered from them.
+//! killed (`docs/architecture.md`, "Invariants"), and the reports rendered from them.
 //!
 //! - [`Recorder`] writes a recording from the control's non-real-time recorder thread: the wire
 //!   types of bilbo-shm-types (setpoints, arm states, marker frames, bag metrics, episode

@@ -2,10 +2,10 @@
 //! published as marker frames on `<prefix>/v1/markers` exactly as a NatNet source publishes
 //! them, so bilbo-perception cannot tell the difference.
 //!
-//! **The bag is a surrogate, not a physics simulation** (`bilbo-surrogate`, design note
-//! `shared/reference/surrogate.md`): a seeded state model whose responses have the right
-//! direction — a faster, harder fling opens it more, a soft rim collapses after it, the gripper
-//! distance sets the opening's elongation — and nothing it shows is evidence about real bags.
+//! **The bag is a surrogate, not a physics simulation** (`bilbo-surrogate`, `docs/surrogate.md`):
+//! a seeded state model whose responses have the right direction — a faster, harder fling opens
+//! it more, a soft rim collapses after it, the gripper distance sets the opening's elongation —
+//! and nothing it shows is evidence about real bags.
 //!
 //! # What drives the bag
 //!

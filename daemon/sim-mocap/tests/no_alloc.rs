@@ -2,7 +2,7 @@
 //! pairing, FK and the bag's observation, through a whole fling and its settling) and building
 //! each frame ([`SimMocap::frame`]: markers, assembly, validation), counted by a global
 //! allocator wrapper on this test's thread. (Sending a frame is iceoryx2's `send_copy`, one
-//! allocation per call in 0.10 — iceoryx2.md, addendum — and is not part of this.)
+//! allocation per call in 0.10, `docs/shared-memory.md` — and is not part of this.)
 #![allow(clippy::unwrap_used)]
 
 mod common;

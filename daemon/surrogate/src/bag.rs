@@ -11,7 +11,7 @@ use crate::markers::{BagGeometry, MarkerLayout, render_frame};
 use crate::motion::{Motion, MotionDetector};
 use crate::params::SurrogateParams;
 
-/// The paper's two initial states (surrogate.md, "State").
+/// The paper's two initial states (`docs/surrogate.md`, "State").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InitialState {

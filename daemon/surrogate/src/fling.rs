@@ -1,4 +1,4 @@
-//! What a fling does to the bag: the surrogate's state update (surrogate.md, "Dynamic action").
+//! What a fling does to the bag: the surrogate's state update (`docs/surrogate.md`, "A fling").
 //!
 //! Not physics. The update has the structure the paper describes and nothing more: a faster,
 //! harder fling has more intensity (air drag grows with the square of speed); the crumpled

@@ -5,7 +5,7 @@
 //! have the right *direction* and *structure*, enough to run perception, the episode logic,
 //! refinement and recording end to end and to compare the methods qualitatively. It says
 //! nothing about real bags; everything that reports its results must say they are simulated
-//! (the design note is `shared/reference/surrogate.md`).
+//! (the model in full: `docs/surrogate.md`).
 //!
 //! # Model
 //!
@@ -42,7 +42,8 @@
 //!
 //! # Calibration
 //!
-//! (written with the measured figures: see `tests/calibration.rs`)
+//! Property 6 is kept by `tests/calibration.rs`; `docs/surrogate.md`, "Calibration", says what
+//! the calibration gives and what it does not mean.
 //!
 //! # Use
 //!

@@ -1,4 +1,4 @@
-//! The markers stuck on the bag, and one mocap frame of them (surrogate.md, "Markers").
+//! The markers stuck on the bag, and one mocap frame of them (`docs/surrogate.md`, "Markers").
 //!
 //! Where each marker sits on the bag is drawn once per episode ([`MarkerLayout`]): rim markers at
 //! jittered, otherwise even parametric angles of the rim ellipse; inside-rim markers a little

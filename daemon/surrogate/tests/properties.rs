@@ -1,4 +1,4 @@
-//! Properties 1–5 of the surrogate bag (surrogate.md, "Properties to keep"), on gripper paths
+//! Properties 1–5 of the surrogate bag (`docs/surrogate.md`, "Properties"), on gripper paths
 //! made here: determinism for a seed, monotonicity in the fling's intensity, exact
 //! reversibility of refinement, the rim's perimeter, and being driven by what the arms executed.
 //! Property 6 (calibration) is in `calibration.rs`, on real plans.

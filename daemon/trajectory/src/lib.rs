@@ -2,7 +2,7 @@
 //!
 //! The verifier is the project's safety gate: it computes velocity, acceleration and jerk from
 //! backward differences of the commanded positions at 1 ms exactly as the Franka controller does
-//! (franka.md §1.6), including the step into the motion from rest and the stop at its end, and
+//! (`docs/fci.md`), including the step into the motion from rest and the stop at its end, and
 //! names the first violation.
 
 pub mod csv;

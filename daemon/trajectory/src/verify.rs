@@ -1,5 +1,5 @@
 //! Verifies a trajectory exactly the way the Franka controller checks a joint-position command
-//! stream (franka.md §1.6): positions inside the limits, and velocity, acceleration and jerk from
+//! stream (`docs/fci.md`): positions inside the limits, and velocity, acceleration and jerk from
 //! backward differences at 1 ms, with the FR3's position-dependent velocity curves.
 //!
 //! The robot is at rest before the first sample and holds the last sample afterwards, so the
@@ -52,7 +52,7 @@ impl Quantity {
         }
     }
 
-    /// The error flag the Franka controller raises for it (franka.md §1.7), so a simulated arm
+    /// The error flag the Franka controller raises for it (`docs/fci.md`), so a simulated arm
     /// reports what a real one would.
     pub fn franka_error(self) -> &'static str {
         match self {

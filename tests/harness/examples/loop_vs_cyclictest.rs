@@ -100,7 +100,7 @@ fn main() {
     let prio_s = format!("control.rt_priority={prio}");
     // cyclictest holds /dev/cpu_dma_latency at 0 while it runs (the CPU never idles deeply);
     // the daemon does the same here, so both are measured under one condition
-    // (realtime.md §9: this setting decides the comparison on a VM).
+    // (on a virtual machine this setting decides the comparison, docs/realtime.md).
     s.spawn(
         "bilbo-control",
         &["--set", &prio_s, "--set", "control.cpu_dma_latency=true"],

@@ -216,8 +216,8 @@ pub const HEARTBEAT_BOUND_NS: u64 = PEER_BOUND_MS * 1_000_000;
 pub const ARM_STATE_BOUND_NS: u64 = ARM_STATE_BOUND_MS * 1_000_000;
 /// How much later than its bound a staleness stop may come, in the daemon's own times. The
 /// supervisor looks every 2 ms; the rest is the shared 2-core VM descheduling the supervisor
-/// thread: stalls of tens of ms are common here (realtime.md §2.6), and with four stacks and
-/// other builds running (load 13) one stop came 1.0 s after the bound. Generous on purpose:
+/// thread: stalls of tens of ms are common there, and with four stacks and other builds
+/// running (load 13) a stop can come a second after the bound. Generous on purpose:
 /// the test is about the stop happening after the bound and not seconds later, not about
 /// latency; on the robot PC's real-time kernel it is a few ms.
 pub const DETECTION_MARGIN_NS: u64 = 2_000_000_000;

@@ -1,4 +1,4 @@
-//! The shared-memory test harness (DESIGN.md, "Testing strategy").
+//! The shared-memory test harness (`docs/development.md`, "Testing").
 //!
 //! A [`Stack`] is a private iceoryx2 domain (a unique prefix per test, removed at the end) in
 //! which tests start the real process binaries — bilbo-control, bilbo-arm, bilbo-planner,

@@ -1,5 +1,5 @@
-//! bilbo-control speaks systemd's notify protocol (realtime.md §3.4: tested without systemd, a
-//! datagram socket standing in for it): READY=1 once both arm loops hold, WATCHDOG=1 while they
+//! bilbo-control speaks systemd's notify protocol (`docs/realtime.md`, "systemd"; tested without
+//! systemd, a datagram socket standing in for it): READY=1 once both arm loops hold, WATCHDOG=1 while they
 //! run, STATUS= lines, STOPPING=1 on SIGTERM.
 #![allow(clippy::unwrap_used)]
 

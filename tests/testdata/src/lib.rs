@@ -1,5 +1,6 @@
-//! Where the real data lives for tests: `$BILBO_DATA_DIR`, else `../shared/data` beside the
-//! workspace root. The data is never copied into the project.
+//! Where the real data lives for tests: `$BILBO_DATA_DIR`, else the data folder beside the
+//! checkout (`../shared/data` from the workspace root). The data is never copied into the
+//! project.
 //!
 //! Tests that need it call [`data_dir`] (or [`data_file`]): when the folder is absent the test is
 //! skipped with a message on stderr, except under `CI=true`, where CI always has the data and its

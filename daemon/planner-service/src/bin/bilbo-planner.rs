@@ -3,7 +3,8 @@
 //!
 //! A thin shell around [`bilbo_planner_service`], in two threads:
 //!
-//! - the **main thread** owns every iceoryx2 port (ipc ports are `!Send`, iceoryx2.md trap 7):
+//! - the **main thread** owns every iceoryx2 port (ipc ports are `!Send`,
+//!   `docs/shared-memory.md`):
 //!   it checks each request as it arrives (an invalid one is answered at once, even while a plan
 //!   is being computed), queues the valid ones, hands them one at a time to the planning thread,
 //!   publishes each verified trajectory as one zero-copy sample *before* it replies (so the

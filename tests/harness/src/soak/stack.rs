@@ -37,8 +37,8 @@ pub const WIDENED_BOUNDS: [&str; 2] = [
 
 /// The simulated arms' jitter buffer (ticks) and lost-packet limit. Production is 2 and 20; the
 /// harness uses 50 and 500 for a shared VM. A soak is long enough to meet the machine's rare
-/// stalls of the control's real-time threads (tens of ms seen on this VM, realtime.md §2.6 and
-/// §9), and a stall mid-motion longer than the buffer makes the simulated arm execute a held
+/// stalls of the control's real-time threads (tens of ms on a shared virtual machine), and a
+/// stall mid-motion longer than the buffer makes the simulated arm execute a held
 /// position, which its controller check then stops with a velocity or acceleration
 /// discontinuity — an error bilbo-arm never clears. 200 ticks ride out such stalls; every
 /// setpoint is still checked against the limits on both sides.
