@@ -24,7 +24,7 @@
 //!    `R_3 = RotZ(q1)·RotY(q2)·RotZ(q3)`: its z axis gives q1 and q2 (and the twin `q1 ± π,
 //!    −q2`), then q3 follows from `R_23 = (R_01 R_12)ᵀ R_3`.
 //!
-//! **Differences from the reference code** (the golden data's README lists its limitations):
+//! **Differences from the reference code** (`tests/golden.rs` compares the two):
 //! - all eight combinations (2 elbows × 2 wrists × 2 shoulders), not four;
 //! - constants are full-precision `f64` (the reference's 12-digit decimals make poses within
 //!   1.2e-6 rad of the flip unreachable), and the elbow angle uses Kahan's needle-triangle

@@ -15,8 +15,8 @@ fn table(test: &str, file: &str) -> Option<Table> {
     Some(Table::read(&path))
 }
 
-/// The reference's valid solutions (all seven entries finite, the README's rule) with their
-/// pose errors.
+/// The reference's valid solutions (a solution counts when all seven entries are finite) with
+/// their pose errors.
 fn reference_solutions(t: &Table, row: &[String]) -> Vec<([f64; 7], f64)> {
     (0..4)
         .map(|s| {
@@ -28,7 +28,7 @@ fn reference_solutions(t: &Table, row: &[String]) -> Vec<([f64; 7], f64)> {
 }
 
 /// Joint tolerance for comparing with the reference: its 12-digit constants cost accuracy
-/// within ~0.1 rad of the elbow flip (README, "Suggested tolerances").
+/// within ~0.1 rad of the elbow flip.
 fn joint_tolerance(q: &[f64; 7]) -> f64 {
     if (q[3] - ELBOW_FLIP).abs() < 0.1 {
         1e-6
@@ -57,7 +57,7 @@ fn fk_matches_the_golden_modified_dh_poses() {
     assert!(worst_ee < 1e-12 && worst_fl < 1e-12);
 }
 
-/// The README's known reference failures, where this solver is *meant* to differ.
+/// The reference's known failures, where this solver is *meant* to differ.
 #[derive(Debug, Default)]
 struct Tally {
     rows: usize,
@@ -126,8 +126,8 @@ fn compare_ik_file(test: &str, file: &str) -> Option<Tally> {
             }
         }
 
-        // Our below-flip solutions that the reference lacks: only where the README says the
-        // reference fails (listed for the report, checked below).
+        // Our below-flip solutions that the reference lacks: only where the reference is known
+        // to fail (listed for the report, checked below).
         for s in sols.iter().filter(|s| s.case.elbow == Elbow::BelowFlip) {
             let in_reference = reference
                 .iter()
@@ -175,7 +175,7 @@ fn ik_edge_cases() {
     };
     eprintln!("edge_cases: {tally:#?}");
     assert_eq!(tally.rows, 54);
-    // Where we return a below-flip solution the reference lacks, the README explains why:
+    // Where we return a below-flip solution the reference lacks, the reference's reason is:
     // E2-E6 its 12-digit reach constant (|q4 - flip| <= 1e-6 gives all NaN), E12 its pose error
     // of 9e-9 at 1e-9 m inside the boundary, E26/E29 its strict limit test at q7 = +-2.8973
     // exactly (ours is inclusive), E34-E41 its q2 := 0 clamp in the J1 band.

@@ -94,8 +94,8 @@ pub enum OutlierFilter {
     /// No outlier removal beyond the box filter.
     None,
     /// Drop points whose nearest neighbour is further than this (m). Another revision of the
-    /// authors' `ROS_BagMetrics.py` (bilbo_bag 326f39c, not the ebe81d0 that §8 follows) does
-    /// this with 6 cm; it removes a lone gripper marker or reflection without touching the
+    /// authors' `ROS_BagMetrics.py` (bilbo_bag 326f39c, not the ebe81d0 the BILBO-compatible
+    /// mode follows) does this with 6 cm; it removes a lone gripper marker or reflection without touching the
     /// separate rim and bottom marker groups of a bag.
     Isolated {
         /// Largest allowed nearest-neighbour distance (m).

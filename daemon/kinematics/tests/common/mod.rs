@@ -66,7 +66,7 @@ impl Table {
 }
 
 /// Largest absolute difference over the top three rows of the two 4x4 matrices (the golden
-/// README's `pose_err`).
+/// data's `pose_err` column).
 pub fn pose_error(a: &IsometryMatrix3<f64>, b: &IsometryMatrix3<f64>) -> f64 {
     let dr = (a.rotation.matrix() - b.rotation.matrix()).abs().max();
     let dp = (a.translation.vector - b.translation.vector).abs().max();
