@@ -50,24 +50,14 @@
 //! real-time thread (and ipc ports are `!Send`), so one service per arm keeps one writer per
 //! thread.
 //!
-//! # Shared memory, measured
+//! # How much shared memory
 //!
-//! Apparent sizes in `/dev/shm` (iceoryx2 0.10.0, this crate's tests on a 2-vCPU VM; pages
-//! are touched lazily, so resident memory is what was written):
-//!
-//! - Trajectory, production QoS ([`qos::TRAJECTORY`]: 8 chunks × 30 000 samples × 224 B):
-//!   data segment 53 761 782 B (53.8 MB); after sending one full 30 000-sample plan
-//!   6.73 MB were allocated.
-//! - Trajectory, tight QoS (1 subscriber, buffer 1, borrow 1, no history, 1 loan = 3 chunks
-//!   of 20 000 samples): data segment 13 440 762 B (13.4 MB), 4.49 MB allocated after one
-//!   20 000-sample send.
-//! - All services of one stack with one writer and one reader each: 54.64 MB apparent, of
-//!   which 53.76 MB is the trajectory segment; markers 0.65 MB, events 0.15 MB, the rest
-//!   below 20 kB each.
-//!
-//! Reproduce: `cargo test -p bilbo-shm-types --test trajectory_slice --test shm_budget --
-//! --nocapture`. `/dev/shm` must hold at least ~60 MB per stack (Docker's 64 MB default is
-//! too tight).
+//! The trajectory segment dominates: [`qos::TRAJECTORY`] preallocates 8 chunks of
+//! [`MAX_TRAJECTORY_SAMPLES`] samples, about 54 MB apparent (pages are touched lazily, so
+//! resident memory is what was written). `/dev/shm` must hold at least ~60 MB per stack
+//! (Docker's 64 MB default is too tight). `docs/shared-memory.md` has the measured sizes;
+//! `cargo test -p bilbo-shm-types --test trajectory_slice --test shm_budget -- --nocapture`
+//! prints them.
 //!
 //! # Python and other languages
 //!

@@ -13,7 +13,7 @@
 //!   ([`PubSubQos::preallocated_chunks`]). It matters for the trajectory (6.72 MB per chunk at
 //!   [`crate::MAX_TRAJECTORY_SAMPLES`]); the iceoryx2 defaults (34 chunks) would reserve ~230 MB
 //!   for it. Pages are touched lazily, but `/dev/shm` must still be large enough (Docker's 64 MB
-//!   is not). Measured segment sizes: see the crate documentation.
+//!   is not). Measured segment sizes: `docs/shared-memory.md`.
 //! - **Nothing on a publishing side may block**: `RetryUntilDelivered` (iceoryx2's default
 //!   backpressure) spins inside `send()`. Every pub/sub service here uses safe overflow (the
 //!   newest sample replaces the oldest unread one), so a slow or stopped subscriber only loses

@@ -24,10 +24,10 @@
 //! `J0`; pass 2 plans from the cubic with `J = J0` (clamped to the jerk limit, and so that `|A|`
 //! stays within the larger of `|ddq_k|` and the stop's acceleration limit), so braking starts at
 //! full jerk on the first sample rather than at a sixth of it — which decides whether a stop near
-//! a joint limit or along the FR3 velocity curve fits (the parabola alone failed the property
-//! test from accepted-plan states). If the pass-2 stop does not verify, the pass-1 stop is tried:
-//! rsruckig 3.0.1 returned a degenerate profile (a 1e-19 s phase at 2.5e19 rad/s³) from one
-//! shifted junction state.
+//! a joint limit or along the FR3 velocity curve fits (the property tests start stops from
+//! accepted-plan states, where the parabola alone is not enough). If the pass-2 stop does not
+//! verify, the pass-1 stop is tried: rsruckig 3.0.1 can return a degenerate profile (a 1e-19 s
+//! phase at 2.5e19 rad/s³) from a shifted junction state.
 //!
 //! **Verified before it is used.** The stop is precomputed into a fixed buffer owned by the planner
 //! (allocated once, at construction) by sampling `Trajectory::at_time` every millisecond, and the
@@ -41,10 +41,9 @@
 //! each rung — never a silent violation. The tests check that every refusal is justified: the
 //! hardest possible discrete brake from those states violates too.
 //!
-//! **Position limits are not handed to rsruckig.** Doing so (its velocity interface then checks
-//! the profile after the fact and tries to reshape it) was measured on the property tests: in 105
-//! stops that crossed a position limit without them, rsruckig with them never found a profile,
-//! and each of its failures allocated about 90 times (it formats the whole input into its error
+//! **Position limits are not handed to rsruckig.** With them, its velocity interface checks the
+//! profile after the fact and tries to reshape it: for a stop that would cross a position limit it
+//! finds no profile, and each failure allocates (it formats the whole input into its error
 //! message). The verifier's position check and the ladder do the job without allocating.
 //!
 //! Allocation: planning, sampling, verifying and every fallback rung allocate nothing once the

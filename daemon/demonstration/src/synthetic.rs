@@ -32,17 +32,14 @@
 //!
 //! # Why these numbers
 //!
-//! The defaults give the real take's size after the pipeline's smoothing (measured on
-//! `10l_bag_flip.csv`: lift 0.727 m, forward 0.287 m and back 0.131 m, wrists turned by up to
-//! 130°; the synthetic fling: 0.725 m, 0.28 m and 0.135 m, 129°), so that the embedded demo
-//! flings like the paper's demonstration. The earlier version of this fling put the hands
-//! 0.6 × amplitude forward at the top of the lift with the wrists cocked back, a pose the real
-//! take never takes: its left arm's path IK failed (sample 338, a 0.12 rad elbow jump in one
-//! sample). Shaped like the real take, both arms' path IK passes with margin at full size
-//! (largest joint step 0.073 rad of the allowed 0.1, `ik.max_joint_velocity` / 120 Hz; at most
-//! 0.083 with the lift, amplitude or wrist turn 15 % larger) and Opt-DMP plans both arms at the
-//! demonstration's duration; a test in `bilbo-surrogate` (`tests/calibration.rs`) plans it with
-//! the default configuration. The hands rest 0.36 m apart: bag A's width less the authors' 2 cm
+//! The defaults give the real take's size after the pipeline's smoothing — its lift, forward and
+//! back swing and wrist turn (`docs/planner.md`, "The embedded synthetic fling", compares the
+//! two) — so that the embedded demo flings like the paper's demonstration. The hands follow the
+//! real take's shape rather than an idealised swing: they are never far forward at the top of the
+//! lift with the wrists cocked back, a pose the real take never takes. Both arms' path IK passes
+//! at full size, and Opt-DMP plans both arms at the demonstration's
+//! duration; a test in `bilbo-surrogate` (`tests/calibration.rs`) plans it with the default
+//! configuration. The hands rest 0.36 m apart: bag A's width less the authors' 2 cm
 //! finger clearance (`gripper_distance_for_bag`), so the executed gripper distance is bag A's.
 
 use crate::error::DemonstrationError;

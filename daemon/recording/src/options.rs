@@ -20,13 +20,12 @@
 //! # Compression
 //!
 //! zstd (level 1, single-threaded) or none. zstd because the JSON of 1 kHz joint vectors
-//! compresses 5.8-fold — 98 against 572 bytes per message for both arms' setpoints and states,
-//! 24 against 137 MB per minute, at the same write speed (~200 000 messages/s on the 2-vCPU VM;
-//! `benches/write.rs`) — which matters at ~4 000 messages/s; level 3 gains nothing (101 B);
-//! it costs one C library build (zstd-sys, ~15 s CPU on this machine, about what lz4-sys costs)
-//! and negligible CPU at these rates. Compression has no bearing on kill safety: a compressed
-//! chunk and an uncompressed one are both readable exactly when finished. lz4 is not compiled
-//! in (it would add a second C library for a worse ratio). Single-threaded, because zstd's
+//! compresses several-fold at the same write speed (`docs/realtime.md`, "Recording", has the
+//! figures; `benches/write.rs` measures them), which matters at ~4 000 messages/s; a higher level
+//! gains nothing. It costs one C library build (zstd-sys) and negligible CPU at these rates.
+//! Compression has no bearing on kill safety: a compressed chunk and an uncompressed one are both
+//! readable exactly when finished. lz4 is not compiled in (it would add a second C library for a
+//! worse ratio). Single-threaded, because zstd's
 //! worker threads would compete with the control's real-time threads for the two cores.
 
 /// Chunk compression.

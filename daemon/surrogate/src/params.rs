@@ -139,11 +139,10 @@ fn paper_bag(name: &str) -> Option<&'static bilbo_metrics::BagProfile> {
 /// a fully open, extended bag measures about 1–1.3 times the demonstration's volume maximum.
 ///
 /// The intensity references, `v_ref = 2.0 m/s` and `a_ref = 2.5 m/s²`, are calibrated on the
-/// default synthetic demonstration planned with the default configuration: the rim (the
-/// grippers' midpoint) peaks at 1.89 m/s and 13.3 m/s² under Opt-DMP (`S ≈ 0.89`), 0.74 m/s and
-/// 2.1 m/s² under tau-DMP (`S ≈ 0.11`), 0.72 m/s and 2.0 m/s² under TC-DMP (`S ≈ 0.10`), and
-/// 0.47 m/s and 0.8 m/s² when the Opt-DMP path runs 4x slower (`S ≈ 0.018`). See the crate
-/// documentation, "Calibration", for what that gives and the tests that keep it.
+/// default synthetic demonstration planned with the default configuration, so that Opt-DMP's
+/// rim (the grippers' midpoint) gives an intensity near 1 and the re-timing methods' and a 4x
+/// slower execution's several times less. `docs/surrogate.md`, "Calibration", has the
+/// peaks and what they give; `tests/calibration.rs` keeps it.
 pub fn default_params(bag: &str) -> Option<SurrogateParams> {
     let profile = paper_bag(bag)?;
     // (depth, s_c, s_o, s_e, rim rigidity, collapse)

@@ -199,8 +199,8 @@ fn the_default_synthetic_demonstration_plans_for_both_arms() {
     // The executed 4x slower path: a quarter of the speed, a sixteenth of the acceleration.
     assert!((v_slow / v_opt - 0.25).abs() < 0.01 && (a_slow / a_opt - 1.0 / 16.0).abs() < 0.01);
     // Opt-DMP's rim is much faster than the re-timing methods': 1.89 m/s against tau-DMP's
-    // 0.74 and TC-DMP's 0.97 (TC-DMP bounds jerk along its rollout and plans 7.4 s where it
-    // needed 8.4 s before, hence the smaller factor for it).
+    // 0.74 and TC-DMP's 0.97 (TC-DMP bounds jerk along its rollout, which keeps its plan
+    // shorter than tau-DMP's, hence the smaller factor for it).
     assert!(
         v_opt > 2.0 * v_tau && v_opt > 1.8 * v_tc,
         "{v_opt} {v_tau} {v_tc}"

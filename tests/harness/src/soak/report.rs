@@ -28,12 +28,9 @@ pub struct MemoryAllowance {
 
 impl Default for MemoryAllowance {
     /// 4 MiB per process. What legitimately moves `RssAnon` after the warm-up is the
-    /// allocator, not the program. Measured over a 30-minute release soak on this 2-core VM
-    /// (40 episodes of all seven kinds, sampled after each): the control's moved between 39.3
-    /// and 42.4 MiB from episode to episode with no trend (the recorder's buffers, freed and
-    /// trimmed or kept by glibc), its end 1.5 MiB below the warm-up's highest; the planner's,
-    /// the arms', perception's and the mocap source's stayed within 0.1 MiB of their warm-up
-    /// figures. Leaks a soak exists to catch are far above 4 MiB: one 448-byte event kept per
+    /// allocator, not the program: the control's recorder buffers, freed and then trimmed or
+    /// kept by glibc, move it by a few MiB from episode to episode with no trend, and the other
+    /// processes stay within a fraction of a MiB of their warm-up figures. Leaks a soak exists to catch are far above 4 MiB: one 448-byte event kept per
     /// 1 kHz tick is 26 MiB a minute (the 60 s CI run catches it); one kept fling plan (5 000
     /// samples × 2 arms × 3 × 7 values, 1.6 MiB) per episode passes it after three episodes
     /// (the 30-minute bench catches it, the CI run's one steady episode does not).
