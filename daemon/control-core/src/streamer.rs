@@ -229,6 +229,54 @@ impl StopSettings {
 }
 
 /// One arm's streaming state machine.
+///
+/// The real-time thread calls [`ArmStreamer::tick`] once per period and sends what it returns;
+/// whatever happens, the stream it sends passes the arm's FCI check:
+///
+/// ```
+/// use bilbo_config::RobotModel;
+/// use bilbo_control_core::{ArmStreamer, Mode, StopCause, StopDynamics, StopSettings};
+/// use bilbo_trajectory::{RestTolerance, verify};
+///
+/// let fer = RobotModel::Fer.limits();
+/// let hold = [0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0];
+/// let stop = StopSettings::worst_case(&[&fer], StopDynamics::DEFAULT);
+/// let mut arm = ArmStreamer::new(&fer, hold, stop)?;
+///
+/// // A verified plan: joint 1 turns 0.5 rad in 1 s, from rest to rest.
+/// let plan: Vec<[f64; 7]> = (0..=1000)
+///     .map(|k| {
+///         let s = k as f64 / 1000.0;
+///         let mut q = hold;
+///         q[0] += 0.5 * s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+///         q
+///     })
+///     .collect();
+/// arm.begin(&plan, 10)?;
+///
+/// let mut sent = Vec::new();
+/// for tick in 1..=9 {
+///     sent.extend(arm.tick(tick, Some(&plan), false).setpoint.map(|sp| sp.q));
+/// }
+/// // Before its start tick the arm holds; from it, one plan sample per tick.
+/// assert!(sent.iter().all(|q| *q == hold));
+/// for tick in 10..=509 {
+///     sent.extend(arm.tick(tick, Some(&plan), false).setpoint.map(|sp| sp.q));
+/// }
+/// assert_eq!(&sent[9..], &plan[..500]);
+///
+/// // Mid-motion, at 0.94 rad/s, the supervisor asks for a stop: the arm brakes to rest.
+/// let out = arm.tick(510, Some(&plan), true);
+/// assert_eq!(out.mode, Mode::Stopping { cause: StopCause::Requested });
+/// sent.extend(out.setpoint.map(|sp| sp.q));
+/// for tick in 511..=3000 {
+///     sent.extend(arm.tick(tick, Some(&plan), false).setpoint.map(|sp| sp.q));
+/// }
+/// assert_eq!(arm.mode(), Mode::Holding);
+/// // Everything it sent, the hold, the motion and the stop, passes the controller's check.
+/// assert!(verify(&sent, &fer, RestTolerance::default(), Some(&hold)).passed());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct ArmStreamer<'a> {
     limits: &'a JointLimits,

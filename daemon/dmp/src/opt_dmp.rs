@@ -51,6 +51,47 @@ const RIDGE: f64 = 1e-8;
 const INNER: f64 = 1e-6;
 
 /// The GMP fitted to a demonstration: the unconstrained reproduction and the basis to optimise.
+///
+/// Fit once with [`OptDmp::fit`], then [`OptDmp::plan`] against the planner's envelope; the plan
+/// passes the controller's check on every 1 ms sample, where the demonstration itself may not:
+///
+/// ```
+/// use bilbo_config::{RobotModel, scaled};
+/// use bilbo_dmp::OptDmp;
+/// use bilbo_trajectory::{JointDemo, Quantity, RestTolerance, verify};
+///
+/// // An FER's joint 1 swings 1 rad in 0.8 s (minimum jerk, 200 Hz). Its peak speed, 2.34 rad/s,
+/// // is above the 2.13 rad/s of the 98 % envelope.
+/// let n = 161;
+/// let positions = (0..n)
+///     .map(|k| {
+///         let s = k as f64 / (n - 1) as f64;
+///         let mut q = [0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0];
+///         q[0] = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+///         q
+///     })
+///     .collect();
+/// let demo = JointDemo::new(200.0, positions)?;
+/// let cfg = bilbo_config::defaults()?.planner.opt;
+/// let robot = RobotModel::Fer.limits();
+/// let envelope = scaled(&robot, 0.98);
+/// let rest = RestTolerance::default();
+///
+/// let dmp = OptDmp::fit(&demo, &cfg)?;
+/// // Reproduced as demonstrated, the swing is too fast for the envelope ...
+/// let free = dmp.unconstrained(demo.duration(), None);
+/// let too_fast = verify(&free.positions, &envelope, rest, None);
+/// assert_eq!(too_fast.first_violation.map(|v| v.quantity), Some(Quantity::Velocity));
+///
+/// // ... the constrained plan reaches the same goal within it, and within the robot's limits.
+/// let plan = dmp.plan(&envelope, rest, &cfg, None, None)?;
+/// assert!(verify(&plan.trajectory.positions, &envelope, rest, None).passed());
+/// assert!(verify(&plan.trajectory.positions, &robot, rest, None).passed());
+/// let last = plan.trajectory.positions.last().expect("samples");
+/// assert!((last[0] - dmp.goal[0]).abs() < 1e-6);
+/// assert!(plan.tau >= demo.duration());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct OptDmp {
     /// The basis.

@@ -123,6 +123,40 @@ pub(crate) struct Diagnostics {
 /// mocap system reported them (BILBO's duplicate rule depends on the order). Bad points and
 /// degenerate clouds give metrics with `None` fields and status flags; an error is returned only
 /// for an invalid `bag` or `cfg`.
+///
+/// ```
+/// use bilbo_metrics::{BagProfile, MetricsConfig, StatusFlags, compute_metrics};
+///
+/// // Bag A held open: a rim ring of 16 markers 9 cm round (Y up), 8 inside-rim markers 1.5 cm
+/// // lower, 6 bottom markers 25 cm below.
+/// let ring = |n: usize, r: f64, y: f64, phase: f64| {
+///     (0..n).map(move |i| {
+///         let t = phase + i as f64 * std::f64::consts::TAU / n as f64;
+///         [r * t.sin(), y, r * t.cos()]
+///     })
+/// };
+/// let mut cloud: Vec<[f64; 3]> = ring(16, 0.09, 1.0, 0.0).collect();
+/// cloud.extend(ring(8, 0.075, 0.985, 0.2));
+/// cloud.extend(ring(6, 0.04, 0.75, 0.0));
+/// let bag = BagProfile::builtin("A").expect("a built-in bag");
+/// let cfg = MetricsConfig::default();
+/// let clean = compute_metrics(&cloud, bag, &cfg)?;
+/// assert!(clean.status.is_empty());
+/// // The opening counts as area (the alpha shape's enclosed hole): about the 9 cm disc.
+/// let area = clean.area_alpha_cm2.expect("an area");
+/// assert!(area > 200.0 && area < 255.0, "{area}");
+/// assert_eq!(clean.open, Some(false)); // wide enough, but not yet deep enough (volume ratio)
+///
+/// // A lost marker (NaN) and a reflection 3 m away change the flags, not the numbers.
+/// let mut noisy = cloud.clone();
+/// noisy.push([f64::NAN, 1.0, 0.0]);
+/// noisy.push([3.0, 1.0, 0.0]);
+/// let m = compute_metrics(&noisy, bag, &cfg)?;
+/// assert!(m.status.contains(StatusFlags::NON_FINITE_DROPPED));
+/// assert!(m.status.contains(StatusFlags::BOX_OUTLIERS_DROPPED));
+/// assert_eq!((m.area_alpha_cm2, m.volume_l), (clean.area_alpha_cm2, clean.volume_l));
+/// # Ok::<(), bilbo_metrics::MetricsError>(())
+/// ```
 pub fn compute_metrics(
     points: &[[f64; 3]],
     bag: &BagProfile,

@@ -189,6 +189,37 @@ const PAD: usize = 3;
 
 /// Verifies `positions` (1 kHz) against `limits`. With `start`, the first sample must equal it
 /// to 1e-9 rad (the arm's currently commanded position).
+///
+/// ```
+/// use bilbo_config::RobotModel;
+/// use bilbo_trajectory::{Quantity, RestTolerance, verify};
+///
+/// let fer = RobotModel::Fer.limits();
+/// let rest = RestTolerance::default();
+/// let start = [0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0];
+/// // Joint 1 turns 0.3 rad in 1 s, minimum jerk: from rest to rest.
+/// let motion: Vec<[f64; 7]> = (0..=1000)
+///     .map(|k| {
+///         let s = k as f64 / 1000.0;
+///         let mut q = start;
+///         q[0] += 0.3 * s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+///         q
+///     })
+///     .collect();
+/// let whole = verify(&motion, &fer, rest, Some(&start));
+/// assert!(whole.passed());
+/// assert!(whole.peaks.velocity[0] < 0.3); // 0.56 rad/s of the FER's 2.175
+///
+/// // Cut off halfway, the motion ends at full speed: the controller would see a sudden stop.
+/// let cut = verify(&motion[..500], &fer, rest, Some(&start));
+/// let first = cut.first_violation.expect("a violation");
+/// assert_eq!((first.joint, first.sample, first.quantity), (1, 499, Quantity::EndVelocity));
+///
+/// // Started anywhere but where the arm holds, the first command is a jump.
+/// let elsewhere = [0.1, 0.0, 0.0, -1.5, 0.0, 1.5, 0.0];
+/// let jump = verify(&motion, &fer, rest, Some(&elsewhere));
+/// assert_eq!(jump.first_violation.map(|v| v.quantity), Some(Quantity::StartPose));
+/// ```
 pub fn verify(
     positions: &[Joints],
     limits: &JointLimits,
