@@ -1,7 +1,7 @@
 //! The quality-of-service settings of every bilbo service, in one place so all processes agree.
 //!
 //! iceoryx2 fixes a service's limits when it is created and, on `open`, checks only the values
-//! the opener sets explicitly (iceoryx2.md §1.4). Every bilbo process opens through
+//! the opener sets explicitly (`docs/shared-memory.md`). Every bilbo process opens through
 //! [`crate::open`], which sets all of these, so whichever process comes first creates the
 //! service with exactly these limits and the others verify them. (A Python tool that opens with
 //! the defaults still can; it just is not checked.)
@@ -13,13 +13,13 @@
 //!   ([`PubSubQos::preallocated_chunks`]). It matters for the trajectory (6.72 MB per chunk at
 //!   [`crate::MAX_TRAJECTORY_SAMPLES`]); the iceoryx2 defaults (34 chunks) would reserve ~230 MB
 //!   for it. Pages are touched lazily, but `/dev/shm` must still be large enough (Docker's 64 MB
-//!   is not). Measured segment sizes: see the crate documentation.
+//!   is not). Measured segment sizes: `docs/shared-memory.md`.
 //! - **Nothing on a publishing side may block**: `RetryUntilDelivered` (iceoryx2's default
 //!   backpressure) spins inside `send()`. Every pub/sub service here uses safe overflow (the
 //!   newest sample replaces the oldest unread one), so a slow or stopped subscriber only loses
 //!   its own old samples and never stalls the publisher.
 //! - **Per-tick data goes through blackboards** (setpoints, arm states): one writer,
-//!   latest-value, no allocation or syscall per update (iceoryx2.md addendum, realtime.md §9).
+//!   latest-value, no allocation or syscall per update.
 //! - **Real-time readers see few ports**: a port joining or leaving makes the next
 //!   `send`/`receive` remap shared memory, so `max_subscribers`/`max_readers` are capped near
 //!   the number of processes that need them, plus room for one observer (bilboctl or a Python

@@ -15,7 +15,7 @@ use crate::transform::RigidTransform;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MetricsMode {
-    /// Exactly the authors' pipeline (perception.md §8): median box filter, 1 mm duplicate drop,
+    /// Exactly the authors' pipeline (`docs/metrics.md`): median box filter, 1 mm duplicate drop,
     /// mid-height rim split, fixed axis swap. The paper's thresholds apply.
     #[default]
     BilboCompatible,
@@ -56,7 +56,8 @@ impl Default for MetricsConfig {
     }
 }
 
-/// Parameters of the robust mode (perception.md §4, "a sensible robust detector").
+/// Parameters of the robust mode (`docs/metrics.md`): what replaces each fragile step of the
+/// authors' pipeline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobustParams {
@@ -93,8 +94,8 @@ pub enum OutlierFilter {
     /// No outlier removal beyond the box filter.
     None,
     /// Drop points whose nearest neighbour is further than this (m). Another revision of the
-    /// authors' `ROS_BagMetrics.py` (bilbo_bag 326f39c, not the ebe81d0 that §8 follows) does
-    /// this with 6 cm; it removes a lone gripper marker or reflection without touching the
+    /// authors' `ROS_BagMetrics.py` (bilbo_bag 326f39c, not the ebe81d0 the BILBO-compatible
+    /// mode follows) does this with 6 cm; it removes a lone gripper marker or reflection without touching the
     /// separate rim and bottom marker groups of a bag.
     Isolated {
         /// Largest allowed nearest-neighbour distance (m).
