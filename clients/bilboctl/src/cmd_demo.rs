@@ -231,7 +231,7 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         eprintln!("bilboctl: needed SIGKILL to stop: {}", killed.join(", "));
     }
     // iceoryx2 leaves each domain's 16-byte `global_mgmt` file behind after its last node
-    // (iceoryx2.md §7); anything else here was left by a process that had to be killed.
+    // (`docs/shared-memory.md`, "Cleanup, permissions, restarts"); anything else here was left by a process that had to be killed.
     let others: Vec<_> = leftovers
         .iter()
         .filter(|p| !p.to_string_lossy().ends_with("global_mgmt"))

@@ -4,9 +4,9 @@
 //! blackboard and validate it, take a command from the supervisor if one is queued, let the
 //! [`Pacer`] say how many setpoints the robot needs (its own clock sets the pace: it reports
 //! what it consumed), let the [`ArmStreamer`] make each (it passes the arm's FCI check before
-//! it is emitted), write them to the setpoint blackboard, and hand records to the supervisor. No allocation, no
-//! lock, no logging, no syscall but the sleep (blackboard reads and writes make none —
-//! iceoryx2.md addendum); `tests/zero_alloc.rs` counts.
+//! it is emitted), write them to the setpoint blackboard, and hand records to the supervisor.
+//! No allocation, no lock, no logging, no syscall but the sleep (blackboard reads and writes
+//! make none: `docs/shared-memory.md`, "Opening services"); `tests/zero_alloc.rs` counts.
 //!
 //! The loop is generic over the [`Clock`] and over where setpoints go and states come from
 //! ([`SetpointSink`], [`StateSource`]), so it runs on iceoryx2 blackboards in the daemon and on a

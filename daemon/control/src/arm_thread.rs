@@ -1,5 +1,6 @@
-//! Starting one arm's real-time thread: its own iceoryx2 node and ports (ports are `!Send`,
-//! iceoryx2.md trap 7, so they are made on the thread that uses them), the arm's first state,
+//! Starting one arm's real-time thread: its own iceoryx2 node and ports (ports are `!Send`, see
+//! `docs/shared-memory.md`, "Threads and signals", so they are made on the thread that uses
+//! them), the arm's first state,
 //! the streamer holding where the arm is commanded, the real-time settings, then the loop.
 
 use std::sync::Arc;

@@ -1,4 +1,4 @@
-//! The arm thread's tick makes no heap allocation once streaming (DESIGN.md non-negotiable 2):
+//! The arm thread's tick makes no heap allocation once streaming (`docs/realtime.md`, "What a tick may do"):
 //! the real `ArmLoop` on a simulated clock, streaming a plan, being stopped mid-plan and holding,
 //! counted with a counting global allocator on this thread.
 #![allow(clippy::unwrap_used)]
