@@ -11,9 +11,14 @@
 //! with the reason and passes, except under `CI=true`, where it fails.
 
 use std::net::{TcpListener, TcpStream};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use bilbo_shm_types::{ControlStatus, EpisodeEvent};
+
+use crate::full::FullStack;
 
 /// Where franka-sim is installed.
 #[derive(Debug, Clone)]
@@ -77,6 +82,16 @@ pub struct FrankaSim {
 /// How long a server may take to listen (a MuJoCo model compile under load).
 const START_TIMEOUT: Duration = Duration::from_secs(120);
 
+/// The simulator's nice value. A robot's controller runs on its own computer at its own
+/// 1 kHz, whatever the control PC does; franka-sim runs its physics, its state stream and its
+/// limit checks in one Python process (one core at most, through the interpreter lock) on the
+/// PC's cores. On this shared 2-core machine, with other builds at a load of 6–8, it was measured
+/// at a median of 186 states/s and 0.18 of real time at the default priority, so an episode's
+/// 16 260 samples took two minutes. Raised above the builds it stays closer to its own clock;
+/// where raising is not allowed (not root, no CAP_SYS_NICE) it runs at the default and is only
+/// slower.
+const SIM_NICE: i32 = -10;
+
 impl FrankaSim {
     /// Starts a server on a free port with the robot's checks enforced, logging to `log`, and
     /// waits until it listens.
@@ -100,7 +115,17 @@ impl FrankaSim {
         };
         self.starts += 1;
         let file = std::fs::File::create(&log).expect("franka-sim log");
-        let child = Command::new(&self.setup.python)
+        let mut command = Command::new(&self.setup.python);
+        // SAFETY: setpriority is a plain system call, async-signal-safe, touching no memory
+        // of the parent; its failure (no right to raise the priority) is ignored on purpose.
+        #[allow(unsafe_code)]
+        unsafe {
+            command.pre_exec(|| {
+                let _ = libc::setpriority(libc::PRIO_PROCESS, 0, SIM_NICE);
+                Ok(())
+            });
+        }
+        let child = command
             .args([
                 "-m",
                 "franka_sim.run_server",
@@ -177,4 +202,126 @@ impl Drop for FrankaSim {
     fn drop(&mut self) {
         self.kill();
     }
+}
+
+/// What a franka-sim log says about its own pace: the state rate it reports once a second
+/// (`State Update Stats - Freq: …Hz`, only while a client is connected) and its physics'
+/// real-time factor (`simulation running at …x real time`, every 5 s when below 0.95).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimPace {
+    /// Every reported state rate (Hz), in log order.
+    pub state_hz: Vec<f64>,
+    /// Every reported real-time factor, in log order.
+    pub rtf: Vec<f64>,
+}
+
+impl SimPace {
+    /// Reads the figures out of `log` (lines it does not know are passed over).
+    pub fn of(log: &str) -> SimPace {
+        let number_after = |line: &str, key: &str| -> Option<f64> {
+            let rest = &line[line.find(key)? + key.len()..];
+            let end = rest
+                .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+                .unwrap_or(rest.len());
+            rest[..end].parse().ok()
+        };
+        SimPace {
+            state_hz: log
+                .lines()
+                .filter_map(|l| number_after(l, "State Update Stats - Freq: "))
+                .collect(),
+            rtf: log
+                .lines()
+                .filter_map(|l| number_after(l, "simulation running at "))
+                .collect(),
+        }
+    }
+
+    /// `min / median / max` of `v`, or `none` for an empty one.
+    fn spread(v: &[f64]) -> String {
+        if v.is_empty() {
+            return "none".to_owned();
+        }
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        format!(
+            "{:.2} / {:.2} / {:.2}",
+            s[0],
+            s[s.len() / 2],
+            s[s.len() - 1]
+        )
+    }
+}
+
+impl std::fmt::Display for SimPace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "state rate (Hz, min / median / max over {} s): {}; physics real-time factor ({} \
+             reports): {}",
+            self.state_hz.len(),
+            SimPace::spread(&self.state_hz),
+            self.rtf.len(),
+            SimPace::spread(&self.rtf)
+        )
+    }
+}
+
+/// How long a stack driving franka-sim may go without progress — no new episode event and
+/// neither arm further into a plan — before a test gives up. The simulator's clock is the
+/// robot's: on a loaded machine a fling of 16 260 samples takes minutes of wall time at a
+/// few hundred states per second, so a bound on the whole episode would measure the machine;
+/// a bound on progress still catches a stack that hangs. Generous, because planning shows no
+/// progress until its plan is accepted: with other builds at a load of 14 on this 2-core
+/// machine, the planner (a debug build) took 72 s to load its demonstration and more than
+/// 120 s to plan the fling.
+pub const NO_PROGRESS: Duration = Duration::from_secs(300);
+
+/// What the status shows of one arm's progress: (plan, sample, finished plan).
+type ArmProgress = (u64, u32, u64);
+
+/// [`ArmProgress`] of both arms.
+fn progress(st: &ControlStatus) -> [ArmProgress; 2] {
+    st.arms
+        .each_ref()
+        .map(|a| (a.plan_id, a.sample, a.finished_plan_id))
+}
+
+/// Waits until `done` returns something for the events and status seen, for as long as the
+/// episode progresses (see [`NO_PROGRESS`]); `what` names the wait in the failure message.
+pub fn wait_progressing<T>(
+    f: &mut FullStack,
+    what: &str,
+    mut done: impl FnMut(&mut FullStack, Option<&ControlStatus>) -> Option<T>,
+) -> T {
+    let mut last: Option<(usize, [ArmProgress; 2])> = None;
+    let mut moved = Instant::now();
+    loop {
+        let st = f.status();
+        if let Some(t) = done(f, st.as_ref()) {
+            return t;
+        }
+        let now = (
+            f.events.events.len(),
+            st.as_ref().map_or([(0, 0, 0); 2], progress),
+        );
+        if last != Some(now) {
+            last = Some(now);
+            moved = Instant::now();
+        }
+        assert!(
+            moved.elapsed() < NO_PROGRESS,
+            "no progress for {NO_PROGRESS:?} waiting for {what}\nevents:\n{}\n{}",
+            f.events.describe(),
+            f.stack.logs()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Waits for the end of episode `id` while it progresses; returns the ending event.
+pub fn wait_end(f: &mut FullStack, id: u64) -> EpisodeEvent {
+    wait_progressing(f, &format!("the end of episode {id}"), |f, _| {
+        f.events.end_of(id)
+    })
 }

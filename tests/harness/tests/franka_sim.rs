@@ -18,12 +18,15 @@ use bilbo_harness::events;
 use bilbo_harness::faults::{Point, assert_both_stopped, check_everything_received_against, reach};
 use bilbo_harness::franka_sim::{self, FrankaSim};
 use bilbo_harness::full::{ArmStateWatch, Ended, FullStack, Peer};
-use bilbo_harness::stack::{read_arm_record, read_commanded_record};
+use bilbo_harness::safety::check_sent;
+use bilbo_harness::stack::{
+    CommandedSetpoint, RecordedSetpoint, read_arm_record, read_commanded_record,
+};
 use bilbo_harness::{Stack, quintic_move, to_samples};
 use bilbo_shm_types::trajectory::trajectory_header;
 use bilbo_shm_types::{
-    Arm, CommandCode, EpisodeCommand, EpisodeMode, EventKind, JOINTS, Joints, LoopMode, MethodCode,
-    PlanKind, ReplyStatus, RobotModelCode,
+    Arm, ArmErrorFlags, CommandCode, EpisodeCommand, EpisodeMode, EventKind, JOINTS, Joints,
+    LoopMode, MethodCode, PlanKind, ReplyStatus, RobotModelCode,
 };
 
 /// Percentile `p` (0–1) of `v` (sorted in place).
@@ -70,6 +73,21 @@ fn simulator_complaints(log: &str) -> Vec<&str> {
         .collect()
 }
 
+/// The surrogate bag's marker frames may pause this long before perception gives up on an
+/// episode (default 0.5 s): what these tests check is the arm path, and on this shared 2-core
+/// machine the mocap source, with the simulator and the stack beside it, was seen to pause
+/// longer (an episode aborted for "no marker frame for 0.50 s").
+const MARKER_AGE: &str = "episode.max_marker_age_s=5";
+
+/// A franka-sim server for the left arm, logging into a fresh temporary directory (kept as
+/// long as the returned guard), or `None` when `test` is skipped (see [`franka_sim::setup`]).
+fn left_sim(test: &str) -> Option<(tempfile::TempDir, FrankaSim)> {
+    let setup = franka_sim::setup(test)?;
+    let dir = tempfile::tempdir().unwrap();
+    let sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
+    Some((dir, sim))
+}
+
 /// Both arms' limits with the left one an FR3 (as [`left_on`] configures it).
 fn fr3_limits() -> (bilbo_config::JointLimits, bilbo_config::JointLimits) {
     bilbo_config::load(None, &["arms.left.robot=fr3".to_owned()])
@@ -80,8 +98,13 @@ fn fr3_limits() -> (bilbo_config::JointLimits, bilbo_config::JointLimits) {
 
 /// Every process's configuration for the left arm on `sim` (an FR3, on a stock kernel).
 fn left_on(sim: &FrankaSim) -> Vec<String> {
+    left_as_on("fr3", sim)
+}
+
+/// [`left_on`] with the left arm configured as `robot` (whatever the simulator is).
+fn left_as_on(robot: &str, sim: &FrankaSim) -> Vec<String> {
     [
-        "arms.left.robot=fr3".to_owned(),
+        format!("arms.left.robot={robot}"),
         "arms.left.backend=franka".to_owned(),
         format!("arms.left.address={}", sim.address()),
         "arms.left.realtime=ignore".to_owned(),
@@ -96,13 +119,10 @@ fn left_on(sim: &FrankaSim) -> Vec<String> {
 #[test]
 #[ignore = "flaky on a loaded 2-core machine: passed 1 of 5 runs"]
 fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_without_a_reflex() {
-    let test = "one_arm_on_franka_sim";
-    let Some(setup) = franka_sim::setup(test) else {
+    let Some((_dir, sim)) = left_sim("one_arm_on_franka_sim") else {
         return;
     };
     let t0 = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
     let common = left_on(&sim);
     let common: Vec<&str> = common.iter().map(String::as_str).collect();
     let mut f = FullStack::start_configured(
@@ -115,21 +135,25 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
             "episode.max_actions_dynamic_only=1",
             "--set",
             "control.max_index_divergence=100000",
+            "--set",
+            MARKER_AGE,
         ],
         [&[], &[]],
     );
     let id = f.start_accepted(EpisodeMode::DynamicOnly);
-    let end = f.wait_end(id);
+    let end = franka_sim::wait_end(&mut f, id);
     // What the simulator said while the stack ran (stopping the daemon ends the stream, and
     // the simulator then rightly aborts the hold on its lost-cycles rule).
     let log = sim.log_text();
-    let (ended, leftovers) = f.finish();
+    eprintln!("franka-sim: {}", franka_sim::SimPace::of(&log));
     assert_ne!(
         events::kind(&end),
         EventKind::EpisodeAborted,
-        "{}\nfranka-sim:\n{log}",
-        events::text(&end)
+        "{}\nfranka-sim:\n{log}\n{}",
+        events::text(&end),
+        f.stack.logs()
     );
+    let (ended, leftovers) = f.finish();
     check_everything_received_against(&ended, &fr3_limits());
     leftovers.assert_none();
     let left = check_commanded(
@@ -168,13 +192,10 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
 #[test]
 #[ignore = "written last, not yet run to its end on this VM: run it with --ignored"]
 fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
-    let test = "franka_sim_killed_mid_fling";
-    let Some(setup) = franka_sim::setup(test) else {
+    let Some((_dir, mut sim)) = left_sim("franka_sim_killed_mid_fling") else {
         return;
     };
     let t0 = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let mut sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
     let common = left_on(&sim);
     let common: Vec<&str> = common.iter().map(String::as_str).collect();
     let mut f = FullStack::start_configured(
@@ -214,56 +235,106 @@ fn moved(q: &Joints, delta: f64) -> Joints {
     out
 }
 
+/// Both arm processes and the daemon, the left arm on franka-sim, each arm recording what its
+/// robot was commanded.
+struct Arms {
+    s: Stack,
+    arms: [usize; 2],
+    control: usize,
+    commanded: [String; 2],
+}
+
+impl Arms {
+    /// Starts them with `common` given to every process and waits until both arms hold.
+    fn start(common: &[String]) -> Arms {
+        let mut s = Stack::new();
+        let commanded =
+            ["left", "right"].map(|a| s.path(&format!("commanded_{a}.csv")).display().to_string());
+        let arms = [0, 1].map(|k| {
+            let mut args: Vec<&str> = common.iter().map(String::as_str).collect();
+            args.extend(["--record-commanded", &commanded[k]]);
+            s.spawn_arm(["left", "right"][k], &args)
+        });
+        let mut control_args: Vec<&str> = common.iter().map(String::as_str).collect();
+        control_args.extend(["--set", "control.max_index_divergence=100000"]);
+        let control = s.spawn_control(&control_args);
+        s.wait_holding(Duration::from_secs(120));
+        Arms {
+            s,
+            arms,
+            control,
+            commanded,
+        }
+    }
+
+    /// Where `arm` is commanded now.
+    fn commanded_q(&self, arm: Arm) -> Joints {
+        ArmStateWatch::open(&self.s, arm).get().unwrap().q_commanded
+    }
+
+    /// Publishes `left` and `right` as plan 7 for robots `models` and executes it.
+    fn execute(&mut self, left: &[Joints], right: &[Joints], models: [RobotModelCode; 2]) {
+        let samples = to_samples(left, right);
+        let header = trajectory_header(
+            7,
+            7,
+            samples.len() as u32,
+            PlanKind::DynamicPrimitive,
+            MethodCode::Opt,
+            models,
+            left[0],
+            right[0],
+        );
+        self.s.publish_trajectory(header, &samples);
+        let reply = self
+            .s
+            .command(|id| EpisodeCommand::simple(id, CommandCode::Execute));
+        assert_eq!(
+            reply.status,
+            ReplyStatus::Accepted.code(),
+            "{:?}",
+            reply.text.as_str()
+        );
+    }
+
+    /// Stops the daemon, then the arms (SIGTERM; each must exit cleanly), and returns what
+    /// each arm received and what its robot was commanded.
+    fn stop(mut self) -> [(Vec<RecordedSetpoint>, Vec<CommandedSetpoint>); 2] {
+        let s = &mut self.s;
+        s.proc(self.control).signal(libc::SIGTERM);
+        assert!(s.proc(self.control).wait(Duration::from_secs(60)).success());
+        for (k, name) in ["left", "right"].into_iter().enumerate() {
+            let i = self.arms[k];
+            s.proc(i).signal(libc::SIGTERM);
+            assert!(
+                s.proc(i).wait(Duration::from_secs(60)).success(),
+                "bilbo-arm {name}\n{}",
+                s.logs()
+            );
+        }
+        [0, 1].map(|k| {
+            let arm = ["left", "right"][k];
+            (
+                read_arm_record(&s.path(&format!("record_{arm}.csv"))),
+                read_commanded_record(std::path::Path::new(&self.commanded[k])),
+            )
+        })
+    }
+}
+
 #[test]
 fn a_verified_joint_move_reaches_franka_sim_sample_for_sample_without_a_reflex() {
-    let test = "franka_sim_joint_move";
-    let Some(setup) = franka_sim::setup(test) else {
+    let Some((_dir, sim)) = left_sim("franka_sim_joint_move") else {
         return;
     };
     let t0 = Instant::now();
-    let dir = tempfile::tempdir().unwrap();
-    let sim = FrankaSim::start(&setup, &dir.path().join("franka-sim-left.log"));
-    let common = left_on(&sim);
-    let mut s = Stack::new();
-    let commanded: Vec<String> = ["left", "right"]
-        .iter()
-        .map(|a| s.path(&format!("commanded_{a}.csv")).display().to_string())
-        .collect();
-    let mut left_args: Vec<&str> = common.iter().map(String::as_str).collect();
-    left_args.extend(["--record-commanded", &commanded[0]]);
-    let mut right_args: Vec<&str> = common.iter().map(String::as_str).collect();
-    right_args.extend(["--record-commanded", &commanded[1]]);
-    let left_arm = s.spawn_arm("left", &left_args);
-    let right_arm = s.spawn_arm("right", &right_args);
-    let mut control_args: Vec<&str> = common.iter().map(String::as_str).collect();
-    control_args.extend(["--set", "control.max_index_divergence=100000"]);
-    let control = s.spawn_control(&control_args);
-    s.wait_holding(Duration::from_secs(120));
+    let mut a = Arms::start(&left_on(&sim));
     // Where each arm is commanded now (the simulator's initial pose for the left one).
-    let start = |s: &Stack, arm: Arm| ArmStateWatch::open(s, arm).get().unwrap().q_commanded;
-    let (ql, qr) = (start(&s, Arm::Left), start(&s, Arm::Right));
+    let (ql, qr) = (a.commanded_q(Arm::Left), a.commanded_q(Arm::Right));
     let left = quintic_move(&ql, &moved(&ql, 0.2), 2.0);
     let right = quintic_move(&qr, &moved(&qr, -0.2), 2.0);
-    let samples = to_samples(&left, &right);
-    let header = trajectory_header(
-        7,
-        7,
-        samples.len() as u32,
-        PlanKind::DynamicPrimitive,
-        MethodCode::Opt,
-        [RobotModelCode::Fr3, RobotModelCode::Fr3],
-        left[0],
-        right[0],
-    );
-    s.publish_trajectory(header, &samples);
-    let reply = s.command(|id| EpisodeCommand::simple(id, CommandCode::Execute));
-    assert_eq!(
-        reply.status,
-        ReplyStatus::Accepted.code(),
-        "{:?}",
-        reply.text.as_str()
-    );
-    s.wait_for(
+    a.execute(&left, &right, [RobotModelCode::Fr3, RobotModelCode::Fr3]);
+    a.s.wait_for(
         "plan 7 to finish on both arms",
         Duration::from_secs(300),
         |s| {
@@ -279,24 +350,13 @@ fn a_verified_joint_move_reaches_franka_sim_sample_for_sample_without_a_reflex()
     // What the simulator said while the stack ran (stopping the daemon ends the stream, and
     // the simulator then rightly aborts the hold on its lost-cycles rule).
     let log = sim.log_text();
-    s.proc(control).signal(libc::SIGTERM);
-    assert!(s.proc(control).wait(Duration::from_secs(60)).success());
-    for (i, name) in [(left_arm, "left"), (right_arm, "right")] {
-        s.proc(i).signal(libc::SIGTERM);
-        assert!(
-            s.proc(i).wait(Duration::from_secs(60)).success(),
-            "bilbo-arm {name}\n{}",
-            s.logs()
-        );
-    }
+    let records = a.stop();
     for (k, (name, sent)) in [("left (franka-sim)", &left), ("right (sim)", &right)]
         .into_iter()
         .enumerate()
     {
-        let arm = ["left", "right"][k];
-        let received = read_arm_record(&s.path(&format!("record_{arm}.csv")));
-        let cmd = read_commanded_record(std::path::Path::new(&commanded[k]));
-        let c = check_commanded(&received, &cmd, name);
+        let (received, cmd) = &records[k];
+        let c = check_commanded(received, cmd, name);
         // The plan's samples at the robot are the verified trajectory, bit for bit.
         let by_seq: std::collections::HashMap<u64, _> =
             received.iter().map(|r| (r.seq, r)).collect();
@@ -320,5 +380,103 @@ fn a_verified_joint_move_reaches_franka_sim_sample_for_sample_without_a_reflex()
         "franka-sim complained:\n{}",
         complaints.join("\n")
     );
+    eprintln!("franka-sim: {}", franka_sim::SimPace::of(&log));
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// Joint 1's target: inside the FR3 2025 table's range (±2.9007 rad) but beyond the FR3 table
+/// franka-sim enforces (the position-based velocity limit reaches zero at 2.7501 rad).
+const J1_BEYOND_FR3: f64 = 2.82;
+
+/// The right arm's move while the left one is refused (s of samples).
+const RIGHT_MOVE_S: f64 = 15.0;
+
+/// The misconfiguration this provokes: the left arm is an FR3 of the older table (franka-sim),
+/// configured as `fr3-2025`, so the daemon verifies its motion against limits the robot does
+/// not have. A joint-1 move to [`J1_BEYOND_FR3`] passes our check and the robot refuses it:
+/// its reflex reaches the daemon as Franka's error flag, and the daemon stops the right arm.
+#[test]
+fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm() {
+    let Some((_dir, sim)) = left_sim("franka_sim_reflex") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let mut common = left_as_on("fr3-2025", &sim);
+    common.extend([
+        "--set".to_owned(),
+        "arms.right.sim_clock_rate=0.5".to_owned(),
+    ]);
+    let mut a = Arms::start(&common);
+    let (ql, qr) = (a.commanded_q(Arm::Left), a.commanded_q(Arm::Right));
+    let mut target = ql;
+    target[0] = J1_BEYOND_FR3;
+    // The left arm runs at franka-sim's pace (0.2–0.9 of real time here), the right one at
+    // half of it (its simulated clock): the right arm's move is long enough (15 s of samples,
+    // 30 s of wall time) to be still under way when the left arm, about 3.3 s of samples into
+    // its 4 s move, is refused; the left holds its target after it.
+    let right = quintic_move(&qr, &moved(&qr, -0.3), RIGHT_MOVE_S);
+    let mut left = quintic_move(&ql, &target, 4.0);
+    left.resize(right.len(), target);
+    let before = a.s.status().unwrap();
+    a.execute(
+        &left,
+        &right,
+        [RobotModelCode::Fr3_2025, RobotModelCode::Fr3],
+    );
+    let mut stopped = None;
+    a.s.wait_for(
+        "the daemon to stop both arms on the left arm's error",
+        Duration::from_secs(300),
+        |s| {
+            // The left arm's own stop is streamed to a robot that consumes nothing until it
+            // is recovered, on the daemon's slow keep-alive: not waited for.
+            stopped = s.status().filter(|st| {
+                st.arms[1].stops > before.arms[1].stops
+                    && st.arms[1].mode == LoopMode::Holding.code()
+                    && st
+                        .last_fault
+                        .as_str()
+                        .is_some_and(|f| f.contains("left arm reports errors"))
+            });
+            stopped.is_some()
+        },
+    );
+    let st = stopped.unwrap();
+    // The right arm was stopped in its move, not at its end.
+    assert_ne!(
+        st.arms[1].finished_plan_id, 7,
+        "the right arm finished its move before the stop"
+    );
+    let fault = st.last_fault.as_str().unwrap_or("").to_owned();
+    let flags = ArmStateWatch::open(&a.s, Arm::Left)
+        .get()
+        .unwrap()
+        .error_flags;
+    let names: Vec<&str> = ArmErrorFlags::from_bits(flags)
+        .expect("Franka's flags")
+        .names()
+        .collect();
+    eprintln!("daemon: {fault}; the left arm's flags name: {names:?}");
+    assert!(
+        fault.contains(&format!("{flags:#x}")),
+        "the daemon's fault carries the arm's flags: {fault}"
+    );
+    let log = sim.log_text();
+    // The robot's own words for it, and the same name on our side.
+    let refused = log
+        .lines()
+        .find(|l| l.contains("motion limit violated") || l.contains("aborting the motion"))
+        .unwrap_or_else(|| panic!("franka-sim refused nothing:\n{log}"));
+    eprintln!("franka-sim: {refused}");
+    assert!(
+        names.iter().any(|n| refused.contains(n)),
+        "the arm reports {names:?}, franka-sim said: {refused}"
+    );
+    let records = a.stop();
+    // The right arm received and was commanded its verified move and its stop, in order.
+    let (received, cmd) = &records[1];
+    check_commanded(received, cmd, "right (sim)");
+    let stream: Vec<(u64, Joints)> = cmd.iter().map(|c| (c.seq, c.q)).collect();
+    check_sent(&stream, &fr3_limits().1, "right (sim), as commanded").unwrap();
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
