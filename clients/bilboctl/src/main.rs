@@ -5,6 +5,7 @@
 //! succeed); 2 bad input (arguments, files, config); 3 the stack is not there or did not answer;
 //! 4 this user may not command the stack (another user's stack, or not `access.user`).
 
+mod cmd_arm;
 mod cmd_config;
 mod cmd_demo;
 mod cmd_episode;
@@ -72,6 +73,8 @@ enum Command {
     Status(cmd_status::StatusArgs),
     /// A live view of the episode.
     Watch(cmd_watch::WatchArgs),
+    /// A real arm before the stack drives it: check the connection, recover from a reflex.
+    Arm(cmd_arm::ArmArgs),
 }
 
 fn main() -> ExitCode {
@@ -90,6 +93,7 @@ fn main() -> ExitCode {
         Command::Execute(a) => cmd_episode::run_execute(a),
         Command::Status(a) => cmd_status::run(a),
         Command::Watch(a) => cmd_watch::run(a),
+        Command::Arm(a) => cmd_arm::run(a),
     };
     match result {
         Ok(code) => code,
