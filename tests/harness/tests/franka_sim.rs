@@ -79,6 +79,11 @@ fn simulator_complaints(log: &str) -> Vec<&str> {
 /// longer (an episode aborted for "no marker frame for 0.50 s").
 const MARKER_AGE: &str = "episode.max_marker_age_s=5";
 
+/// How long a measurement waits for perception's settled metrics (default 10 s), for the same
+/// reason: an episode here aborted before its first action with "perception gave no settled
+/// metrics in time".
+const SETTLED_TIMEOUT: &str = "episode.settled_timeout_s=60";
+
 /// A franka-sim server for the left arm, logging into a fresh temporary directory (kept as
 /// long as the returned guard), or `None` when `test` is skipped (see [`franka_sim::setup`]).
 fn left_sim(test: &str) -> Option<(tempfile::TempDir, FrankaSim)> {
@@ -138,6 +143,8 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
             "control.max_index_divergence=100000",
             "--set",
             MARKER_AGE,
+            "--set",
+            SETTLED_TIMEOUT,
         ],
         [&[], &[]],
     );
@@ -222,6 +229,8 @@ fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
             "control.max_index_divergence=100000",
             "--set",
             MARKER_AGE,
+            "--set",
+            SETTLED_TIMEOUT,
         ],
         [&[], &[]],
     );
