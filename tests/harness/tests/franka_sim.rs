@@ -173,6 +173,16 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
     let (ended, leftovers) = f.finish();
     check_everything_received_against(&ended, &fr3_limits());
     leftovers.assert_none();
+    // Where the robot's commands skip a seq, and at which robot cycles, before the check
+    // below refuses it: what is known of a passed-over sample once the run is gone.
+    for w in ended.commanded[0][0].windows(2) {
+        if w[1].seq != w[0].seq + 1 {
+            eprintln!(
+                "left (franka-sim): seq {} at robot cycle {}, then seq {} at cycle {}",
+                w[0].seq, w[0].tick, w[1].seq, w[1].tick
+            );
+        }
+    }
     let left = check_commanded(
         &ended.records[0][0],
         &ended.commanded[0][0],
