@@ -84,6 +84,15 @@ const MARKER_AGE: &str = "episode.max_marker_age_s=5";
 /// metrics in time".
 const SETTLED_TIMEOUT: &str = "episode.settled_timeout_s=60";
 
+/// The planner's and perception's heartbeat bounds (the harness's 3 s), for the same reason:
+/// with the simulator raised above them, perception was seen to go 3.2 s without a heartbeat.
+const PEER_AGES: [&str; 4] = [
+    "--set",
+    "control.max_perception_age_ms=30000",
+    "--set",
+    "control.max_planner_age_ms=30000",
+];
+
 /// A franka-sim server for the left arm, logging into a fresh temporary directory (kept as
 /// long as the returned guard), or `None` when `test` is skipped (see [`franka_sim::setup`]).
 fn left_sim(test: &str) -> Option<(tempfile::TempDir, FrankaSim)> {
@@ -120,8 +129,10 @@ fn left_as_on(robot: &str, sim: &FrankaSim) -> Vec<String> {
 }
 
 // Not yet reliable on this shared 2-core machine (docs/real-arm.md, "Why the one-arm episode
-// was flaky"): the arm path broke in 1 of 7 runs (20 lost cycles), the other failures were the
-// planner, perception or the mocap source starved by other builds; run it with `-- --ignored`.
+// was flaky"): the arm path broke in 3 of 11 runs (the arm loop missing robot cycles: 20 lost
+// cycles once, a passed-over sample once, a reflex on the next sample after the robot's
+// extrapolation once); the others were the planner, perception or the mocap source starved
+// by other builds. Run it with `-- --ignored`.
 #[test]
 #[ignore = "not yet reliable on a loaded 2-core machine: see docs/real-arm.md"]
 fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_without_a_reflex() {
@@ -145,6 +156,10 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
             MARKER_AGE,
             "--set",
             SETTLED_TIMEOUT,
+            PEER_AGES[0],
+            PEER_AGES[1],
+            PEER_AGES[2],
+            PEER_AGES[3],
         ],
         [&[], &[]],
     );
@@ -220,7 +235,7 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
 const MID: f64 = 0.4;
 
 #[test]
-#[ignore = "not yet run to its end on this machine (perception lost under load): see docs/real-arm.md"]
+#[ignore = "passed 1 of 3 runs on this loaded machine, 90 s: see docs/real-arm.md"]
 fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
     let Some((_dir, mut sim)) = left_sim("franka_sim_killed_mid_fling") else {
         return;
@@ -241,6 +256,10 @@ fn franka_sim_killed_mid_fling_stops_the_other_arm_in_sync_inside_its_limits() {
             MARKER_AGE,
             "--set",
             SETTLED_TIMEOUT,
+            PEER_AGES[0],
+            PEER_AGES[1],
+            PEER_AGES[2],
+            PEER_AGES[3],
         ],
         [&[], &[]],
     );
