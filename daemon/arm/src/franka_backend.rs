@@ -1,6 +1,6 @@
 //! A real FER or FR3 over FCI, with franka-rs 0.4.0.
 //!
-//! **Why ActiveControl.** franka-rs offers three ways to stream joint positions (franka.md §4):
+//! **Why ActiveControl.** franka-rs offers three ways to stream joint positions (`docs/fci.md`, "What the franka backend asks of FCI"):
 //! the callback loop (`control_joint_positions`), which owns the loop and calls us; target
 //! control, which runs its own real-time thread and reshapes the motion through its own
 //! trajectory generator; and ActiveControl (`start_joint_position_control` + `read_once` /
@@ -8,7 +8,7 @@
 //! arm from the same loop and the same jitter buffer, with no thread inside the driver. It also
 //! applies "neither rate limiting nor low-pass filtering" (franka-rs, `robot::active_control`),
 //! which is exactly `limit_rate = false` and the filter off: the rate limiter would silently
-//! clip our already verified motions (franka.md §1.7).
+//! clip our already verified motions (`docs/fci.md`, "The controller's check").
 //!
 //! **Pacing.** `read_state` blocks until the robot's next state packet, so the robot's clock
 //! paces the arm's loop, as FCI intends. A cycle without a new setpoint sends nothing: the robot

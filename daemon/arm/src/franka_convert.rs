@@ -8,7 +8,7 @@ use franka::{ControlException, FciVersion, FrankaError, MoveStatus, RobotMode, R
 use crate::error::ArmError;
 use crate::state::{ArmMode, ArmState, ErrorFlags, Fault};
 
-/// The FCI version a robot model speaks: the FER FCI v5, the FR3 FCI v10 (franka.md §4).
+/// The FCI version a robot model speaks: the FER FCI v5, the FR3 FCI v10 (`docs/fci.md`, "What the franka backend asks of FCI").
 pub fn fci_version_for(model: RobotModel) -> FciVersion {
     match model {
         RobotModel::Fer => FciVersion::V5,
@@ -148,8 +148,8 @@ pub fn arm_error(
 }
 
 /// The velocity limits the robot reported at connect time, next to our profile's at the same
-/// pose. The FR3 reads its position-based curves from the URDF the robot serves (franka.md
-/// §1.3), so the firmware, not the docs, is the truth: log this, and a difference means the
+/// pose. The FR3 reads its position-based curves from the URDF the robot serves
+/// (`docs/fci.md`, "The FR3's velocity curves"), so the firmware, not the docs, is the truth: log this, and a difference means the
 /// profile the planner used does not match the robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportedVelocityLimits {
@@ -402,7 +402,7 @@ mod tests {
         let fr3 = RobotModel::Fr3.limits();
         let mut q = [0.0, 1.5, 0.0, -2.0, 0.0, 1.8, 0.8];
         // The curves franka-rs reads from the FR3 URDF it bundles (the robot serves the same
-        // one, franka.md §1.3) against our FR3 profile: equal.
+        // one, `docs/fci.md`, "The FR3's velocity curves") against our FR3 profile: equal.
         let from_urdf =
             franka::JointVelocityLimitsConfig::from_urdf(franka::model::FR3_URDF).unwrap();
         let upper = from_urdf.upper_limits(&q);
@@ -421,7 +421,7 @@ mod tests {
             );
         }
         assert_eq!(r.robot_stricter(), None);
-        // J2 at 1.5 rad is on its curve, well below the 2.62 rad/s box (franka.md §1.3).
+        // J2 at 1.5 rad is on its curve, well below the 2.62 rad/s box (`docs/fci.md`, "The FR3's velocity curves").
         let curve = (2.0 * 2.585 * (1.7918 - 1.5_f64)).sqrt() - 0.20;
         assert!(
             (r.profile_upper[1] - curve).abs() < 1e-12,

@@ -1,7 +1,7 @@
 //! A small, fixed-capacity buffer between the setpoint stream and the arm's own 1 kHz tick.
 //!
 //! The control daemon and the arm run unsynchronised 1 kHz loops (the robot's clock is its
-//! own, franka.md §2), so a setpoint arrives anywhere within the arm's tick and occasionally a
+//! own, `docs/fci.md`, "Timing: the robot's clock"), so a setpoint arrives anywhere within the arm's tick and occasionally a
 //! tick late. The buffer delays the stream by `depth` ticks: the first setpoint of a stream is
 //! due `depth` ticks after the arm first saw it, and each following `seq` one tick later. A
 //! setpoint that arrives up to `depth` ticks late is still on time; one that arrives after its

@@ -5,13 +5,13 @@ use bilbo_trajectory::Joints;
 /// One commanded sample of a joint trajectory.
 ///
 /// Only `q` is commanded: FCI's joint-position motion generator takes positions and derives
-/// velocity, acceleration and jerk itself by backward differences (franka.md §1.6). `dq` and
+/// velocity, acceleration and jerk itself by backward differences (`docs/fci.md`, "The controller's check"). `dq` and
 /// `t_ns` travel with the sample so the arm process can record it and watch the setpoint's age;
 /// the drivers do not use them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setpoint {
     /// Sequence number, one per control tick; a repeated `seq` is not a new setpoint
-    /// (realtime.md §9).
+    /// (`docs/shared-memory.md`, "Setpoints").
     pub seq: u64,
     /// When the control daemon produced it (its CLOCK_MONOTONIC, nanoseconds).
     pub t_ns: u64,

@@ -1,5 +1,5 @@
 //! A simulated Franka arm: it consumes one command per 1 ms tick and checks the command stream
-//! exactly as the Franka controller does, with the same error names (franka.md §1.6, §1.7, §2).
+//! exactly as the Franka controller does, with the same error names (`docs/fci.md`: the check, its error names, timing).
 //!
 //! - Every command goes through [`FciChecker`]: position limits, and velocity (with the FR3's
 //!   position-dependent curves when the profile has them), acceleration and jerk from backward

@@ -3,7 +3,7 @@
 use bilbo_trajectory::{Joints, Violation};
 use franka::ERROR_NAMES;
 
-/// The error name of the lost-packet rule (franka.md §2).
+/// The error name of the lost-packet rule (`docs/fci.md`, "Timing: the robot's clock").
 pub const COMMUNICATION_CONSTRAINTS_VIOLATION: &str = "communication_constraints_violation";
 
 /// What the arm is doing.
