@@ -8,8 +8,7 @@
 //!   frame in a ring for settled requests;
 //! - [`SettledFrames`] answers a [`bilbo_shm_types::SettledRequest`] from that ring
 //!   (newest frame in BILBO-compatible mode, temporal aggregation in robust mode);
-//! - [`Health`] schedules the heartbeat and says Starting/Ready/Degraded from input freshness;
-//! - [`LogThrottle`] keeps a repeating rejection from flooding the log.
+//! - [`Health`] schedules the heartbeat and says Starting/Ready/Degraded from input freshness.
 //!
 //! The binaries are thin shells around it and iceoryx2 (their flags, exit codes and errors:
 //! `README.md` of this crate):
@@ -24,12 +23,10 @@ mod health;
 mod perception;
 mod rejection;
 mod settled;
-mod throttle;
 mod to_wire;
 
 pub use health::{Health, STALE_INPUT_NS};
 pub use perception::{Perception, RejectionCounts};
 pub use rejection::Rejection;
 pub use settled::{SettledAnswer, SettledFrames, SettledOutcome};
-pub use throttle::LogThrottle;
 pub use to_wire::to_wire;

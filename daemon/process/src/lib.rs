@@ -12,6 +12,7 @@
 //!   `/dev/cpu_dma_latency` — each granted or refused with a clear warning.
 //! - [`notify`]: systemd's notify protocol (sd-notify), a no-op outside systemd.
 //! - [`log`]: tracing to journald when its socket exists, to stderr otherwise.
+//! - [`log_throttle`]: a repeating complaint logged once, then once per interval with a count.
 //! - [`args`]: the command-line flags every process takes (domain, prefix, config).
 //! - [`robot`]: the configured robot model as its wire code.
 
@@ -19,6 +20,7 @@ pub mod access;
 pub mod args;
 pub mod heartbeat;
 pub mod log;
+pub mod log_throttle;
 pub mod node;
 pub mod notify;
 pub mod robot;
@@ -27,6 +29,7 @@ pub mod signals;
 
 pub use args::StackArgs;
 pub use heartbeat::{HeartbeatSender, PeerWatch};
+pub use log_throttle::LogThrottle;
 pub use node::{NodeError, create_node};
 pub use robot::robot_model_code;
 pub use rt::{MonotonicClock, RtReport, RtSettings, monotonic_ns};

@@ -53,7 +53,6 @@ mod grippers;
 pub mod health;
 mod setup;
 mod source;
-mod throttle;
 
 pub use arm_track::{
     ArmCounts, ArmTrack, FUTURE_TOLERANCE_NS, Offer, QUADRATIC_SPAN_NS, RECENT_STATES,
@@ -67,7 +66,6 @@ pub use grippers::{GripperObservation, GripperPairing, MAX_ARM_SKEW_NS};
 pub use health::health;
 pub use setup::BagSetup;
 pub use source::{ArmIntake, EventOutcome, FrameOutcome, SimMocap, SourceCounts};
-pub use throttle::LogThrottle;
 
 /// Re-exported: the initial states of a bag.
 pub use bilbo_surrogate::InitialState;

@@ -21,7 +21,8 @@ use bilbo_mocap::{
     FrameLimits, MarkerOptions, MarkerRecording, check_points, read_c3d_markers,
     read_motive_marker_csv,
 };
-use bilbo_perception::{Health, LogThrottle};
+use bilbo_perception::Health;
+use bilbo_process::LogThrottle;
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,

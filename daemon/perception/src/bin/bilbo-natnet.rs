@@ -29,7 +29,8 @@ use bilbo_mocap::{
     DEFAULT_RESTART_GAP_FRAMES, Datagram, FrameLimits, MarkerSelection, NatNetStream,
     NatNetStreamConfig,
 };
-use bilbo_perception::{Health, LogThrottle};
+use bilbo_perception::Health;
+use bilbo_process::LogThrottle;
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,

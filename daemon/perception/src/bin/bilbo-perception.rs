@@ -13,7 +13,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use bilbo_perception::{Health, LogThrottle, Perception, SettledOutcome};
+use bilbo_perception::{Health, Perception, SettledOutcome};
+use bilbo_process::LogThrottle;
 use bilbo_shm_types::{ProcessKind, ServiceNames, open, qos};
 use clap::Parser;
 use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};

@@ -12,14 +12,16 @@ use std::process::ExitCode;
 
 use bilbo_control_core::{Schedule, wait_for_next_tick};
 use bilbo_process::monotonic_ns;
-use bilbo_process::{HeartbeatSender, MonotonicClock, StackArgs, Termination, create_node};
+use bilbo_process::{
+    HeartbeatSender, LogThrottle, MonotonicClock, StackArgs, Termination, create_node,
+};
 use bilbo_shm_types::open::{self, Blackboard};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
     Arm, ArmState, EpisodeEvent, HealthStatus, MarkerFrame, ProcessKind, ServiceNames, qos,
 };
 use bilbo_sim_mocap::{
-    BagSetup, EventOutcome, FrameClock, FrameOutcome, InitialState, LogThrottle, Offer, SimMocap,
+    BagSetup, EventOutcome, FrameClock, FrameOutcome, InitialState, Offer, SimMocap,
 };
 use clap::{Parser, ValueEnum};
 use iceoryx2::node::Node;

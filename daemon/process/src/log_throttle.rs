@@ -1,10 +1,11 @@
 //! A repeating complaint logged once, then at most once per interval with a count.
 //!
-//! A peer that writes garbage at 1 kHz must not flood the log (nor slow the loop with it):
-//! the first occurrence is logged at once, later ones are counted and summarised when the
-//! interval has passed.
+//! A source that streams in the wrong unit gets every frame rejected, a peer that writes
+//! garbage does so at its loop rate: one line per interval with the number of repeats says the
+//! same without flooding the journal (nor slowing the loop with it). Pure: time is a parameter,
+//! so the throttle is tested without a clock.
 
-/// Whether to log an occurrence now, and how many were kept quiet before it.
+/// Lets the first occurrence through, then one per interval, and counts the ones it held back.
 #[derive(Debug, Clone)]
 pub struct LogThrottle {
     interval_ns: u64,
@@ -41,6 +42,16 @@ impl LogThrottle {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_per_interval_with_the_suppressed_count() {
+        let mut t = LogThrottle::new(1_000);
+        assert_eq!(t.allow(10), Some(0));
+        assert_eq!(t.allow(11), None);
+        assert_eq!(t.allow(1_009), None);
+        assert_eq!(t.allow(1_010), Some(2));
+        assert_eq!(t.allow(5_000), Some(0));
+    }
 
     #[test]
     fn the_first_is_logged_then_one_per_interval_with_the_count() {
