@@ -25,7 +25,7 @@ wire_code! {
 
 wire_flags! {
     /// What happened to the frame on its way to the metrics: the same bits and names as
-    /// `bilbo_metrics::StatusFlags`.
+    /// `bilbo_metrics::StatusFlags` (bilbo-perception's `to_wire` tests tie the two lists).
     pub struct MetricsStatus(u32) {
         /// Points with a NaN or infinite coordinate were dropped.
         NON_FINITE_DROPPED = 0, "non_finite_dropped";

@@ -4,6 +4,8 @@
 //! silently producing a number, so a consumer can tell "the bag is closed" from "the rim could not
 //! be seen". The names are part of the wire/recording format: they are stable, snake_case, and
 //! serialised as a list of names (never as raw bits, so adding a flag never changes an old one).
+//! The wire carries the same bits and names as `bilbo_shm_types::MetricsStatus`; a test in
+//! bilbo-perception (the crate that sees both) fails when one list changes without the other.
 
 use core::fmt;
 use core::ops::{BitOr, BitOrAssign};

@@ -51,3 +51,30 @@ pub fn to_wire(m: &BagMetrics, frame_number: u64, t_ns: u64) -> BagMetricsMsg {
     msg.set_refine(m.refine);
     msg
 }
+
+#[cfg(test)]
+mod tests {
+    use bilbo_metrics::StatusFlags;
+    use bilbo_shm_types::MetricsStatus;
+
+    /// The pipeline's flags (`bilbo_metrics`, pure, knows no wire) and the wire's
+    /// ([`MetricsStatus`], the contract, does not pull in the pipeline) are two lists; this
+    /// crate is the one that sees both, so this test ties them: a flag added, renamed or moved
+    /// in one list alone fails it.
+    #[test]
+    fn every_pipeline_status_flag_is_the_wire_flag_of_the_same_name_and_bit() {
+        let pipeline: Vec<(u32, &str)> = StatusFlags::ALL
+            .iter()
+            .map(|(flag, name)| (flag.bits(), *name))
+            .collect();
+        let wire: Vec<(u32, &str)> = MetricsStatus::ALL
+            .iter()
+            .map(|(flag, name)| (flag.bits(), *name))
+            .collect();
+        assert_eq!(
+            pipeline, wire,
+            "bilbo_metrics::StatusFlags and bilbo_shm_types::MetricsStatus differ"
+        );
+        assert_eq!(pipeline.len(), 16);
+    }
+}
