@@ -16,6 +16,20 @@ pub struct UnknownCodeError {
     pub code: u8,
 }
 
+/// The API every wire enum has (each is defined with `wire_code!`), as a trait, so that code
+/// generic over the enums (a recording storing codes by name, a client listing the choices)
+/// needs no list of its own. The inherent methods of the same names are `const`; these call them.
+pub trait WireCode: Sized + Copy + 'static {
+    /// Every variant, in code order.
+    const ALL: &'static [Self];
+    /// The variant with this code, if any.
+    fn from_code(code: u8) -> Option<Self>;
+    /// The code stored on the wire.
+    fn code(self) -> u8;
+    /// A stable snake_case name (for logs, recordings and the CLI).
+    fn name(self) -> &'static str;
+}
+
 /// Defines a wire enum stored as a `u8` code.
 macro_rules! wire_code {
     (
@@ -66,6 +80,19 @@ macro_rules! wire_code {
                     code: u64::from(code),
                     what: $what,
                 })
+            }
+        }
+
+        impl $crate::codes::WireCode for $name {
+            const ALL: &'static [$name] = $name::ALL;
+            fn from_code(code: u8) -> Option<Self> {
+                $name::from_code(code)
+            }
+            fn code(self) -> u8 {
+                $name::code(self)
+            }
+            fn name(self) -> &'static str {
+                $name::name(self)
             }
         }
 

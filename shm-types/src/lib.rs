@@ -106,7 +106,7 @@ pub mod trajectory;
 pub(crate) mod validate;
 
 pub use arm_state::{ArmErrorFlags, ArmMode, ArmState};
-pub use codes::UnknownCodeError;
+pub use codes::{UnknownCodeError, WireCode};
 pub use episode::{
     CommandCode, EpisodeCommand, EpisodeEvent, EpisodeMode, EpisodePhase, EpisodeReply,
     EpisodeStage, EventKind, InitialState, ReplyStatus,

@@ -5,45 +5,7 @@
 //! after a fault may be a sample with a code that names nothing; such a code is stored as
 //! `"unknown(N)"`, so nothing is lost and the round trip is exact.
 
-use bilbo_shm_types::{
-    Arm, ArmBackend, ArmMode, EpisodeMode, EpisodePhase, EpisodeStage, EventKind, InitialState,
-    MarkerSource, MethodCode, MetricsModeCode, PlanKind, RobotModelCode,
-};
-
-/// The generated API every `wire_code!` enum of bilbo-shm-types has, as a trait.
-pub(crate) trait WireCode: Sized + Copy + 'static {
-    fn from_code(code: u8) -> Option<Self>;
-    fn code(self) -> u8;
-    fn name(self) -> &'static str;
-    fn all() -> &'static [Self];
-}
-
-macro_rules! wire_code {
-    ($($t:ty),* $(,)?) => {
-        $(impl WireCode for $t {
-            fn from_code(code: u8) -> Option<Self> { <$t>::from_code(code) }
-            fn code(self) -> u8 { <$t>::code(self) }
-            fn name(self) -> &'static str { <$t>::name(self) }
-            fn all() -> &'static [Self] { <$t>::ALL }
-        })*
-    };
-}
-
-wire_code!(
-    Arm,
-    ArmBackend,
-    ArmMode,
-    EpisodeMode,
-    EpisodePhase,
-    EpisodeStage,
-    EventKind,
-    InitialState,
-    MarkerSource,
-    MethodCode,
-    MetricsModeCode,
-    PlanKind,
-    RobotModelCode,
-);
+use bilbo_shm_types::WireCode;
 
 /// The name of `code`, or `unknown(code)`.
 pub(crate) fn name_of<T: WireCode>(code: u8) -> String {
@@ -55,14 +17,14 @@ pub(crate) fn name_of<T: WireCode>(code: u8) -> String {
 
 /// The code of a name written by [`name_of`].
 pub(crate) fn code_of<T: WireCode>(name: &str) -> Result<u8, String> {
-    if let Some(v) = T::all().iter().find(|v| v.name() == name) {
+    if let Some(v) = T::ALL.iter().find(|v| v.name() == name) {
         return Ok(v.code());
     }
     name.strip_prefix("unknown(")
         .and_then(|r| r.strip_suffix(')'))
         .and_then(|n| n.parse::<u8>().ok())
         .ok_or_else(|| {
-            let known: Vec<&str> = T::all().iter().map(|v| v.name()).collect();
+            let known: Vec<&str> = T::ALL.iter().map(|v| v.name()).collect();
             format!("`{name}` is not one of {} nor unknown(N)", known.join(", "))
         })
 }
@@ -89,6 +51,7 @@ pub(crate) fn flag_names(bits: u64, all: &[(u64, &'static str)]) -> Vec<String> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bilbo_shm_types::{ArmMode, MethodCode};
 
     #[test]
     fn names_round_trip_including_unknown_codes() {
