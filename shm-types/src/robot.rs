@@ -3,8 +3,10 @@
 use crate::codes::wire_code;
 
 wire_code! {
-    /// One of the two arms. The left arm is the one on the robot's left seen from behind it
-    /// (the `left` half of every bimanual trajectory sample).
+    /// One of the two arms, as the wire codes it. The left arm is the one on the robot's left
+    /// seen from behind it (the `left` half of every bimanual trajectory sample). The pure
+    /// libraries, which may not depend on this IPC contract, have their own
+    /// (`bilbo_control_core::ArmSide`), with the same variants in the same order.
     pub enum Arm: "arm" {
         /// The left arm.
         Left = 1, "left";

@@ -22,7 +22,9 @@ use crate::{Joints, WIRE_VERSION, validate};
 /// The blackboard key of the single entry of a setpoint (and arm state) blackboard.
 pub const BLACKBOARD_KEY: u32 = 0;
 
-/// One commanded joint state of one arm at one tick.
+/// One commanded joint state of one arm at one tick, as it travels to the arm process: the
+/// control core's checked setpoint (`bilbo_control_core::CheckedSetpoint`) plus its sequence,
+/// due time, plan sample and history.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("bilbo::v1::JointSetpoint")]

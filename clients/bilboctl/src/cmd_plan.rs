@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use bilbo_config::{BilboConfig, JointLimits, Method};
-use bilbo_planner::ArmPlan;
+use bilbo_motion_planning::ArmPlan;
 use bilbo_plots::Series;
 use bilbo_trajectory::JointDemo;
 use clap::{Args, ValueEnum};
@@ -135,7 +135,7 @@ fn plan_one_arm(
     out: &Path,
 ) -> Result<ExitCode, Failure> {
     let demo = JointDemo::read(file, rate)?;
-    let plan = bilbo_planner::plan_joint_demo(&demo, method, config)
+    let plan = bilbo_motion_planning::plan_joint_demo(&demo, method, config)
         .map_err(|e| Failure::Negative(format!("{}: {e}", file.display())))?;
     let csv = out.join("trajectory.csv");
     bilbo_trajectory::csv::write(&csv, &plan.trajectory)?;
@@ -167,12 +167,14 @@ fn plan_both_arms(
     out: &Path,
 ) -> Result<ExitCode, Failure> {
     let started = Instant::now();
-    let demos = bilbo_planner::joint_demos_from_motive(file, config).map_err(|e| match e {
-        bilbo_planner::PlanError::Mocap(_) => Failure::Input(e.to_string()),
-        other => Failure::Negative(format!("{}: {other}", file.display())),
-    })?;
-    let (left, right) = bilbo_planner::plan_bimanual(&demos.left, &demos.right, method, config)
-        .map_err(|e| Failure::Negative(format!("{}: {e}", file.display())))?;
+    let demos =
+        bilbo_motion_planning::joint_demos_from_motive(file, config).map_err(|e| match e {
+            bilbo_motion_planning::PlanError::Mocap(_) => Failure::Input(e.to_string()),
+            other => Failure::Negative(format!("{}: {other}", file.display())),
+        })?;
+    let (left, right) =
+        bilbo_motion_planning::plan_bimanual(&demos.left, &demos.right, method, config)
+            .map_err(|e| Failure::Negative(format!("{}: {e}", file.display())))?;
     let (left_env, right_env) = config.planner_envelopes();
     let mut written = Vec::new();
     for (name, plan, env) in [("left", &left, &left_env), ("right", &right, &right_env)] {

@@ -43,7 +43,7 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode, Failure> {
             .limits()
     };
     let traj = bilbo_trajectory::csv::read(&args.file)?;
-    let rest = bilbo_planner::rest_tolerance(&config);
+    let rest = bilbo_motion_planning::rest_tolerance(&config);
     let v = bilbo_trajectory::verify(&traj.positions, &limits, rest, None);
     if args.json {
         let text = serde_json::to_string_pretty(&v)

@@ -1,5 +1,5 @@
-//! The gate every bimanual trajectory passes before the daemon streams it (DESIGN.md
-//! non-negotiable 1).
+//! The gate every bimanual trajectory passes before the daemon streams it (and, as
+//! [`verify_bimanual`], before the planner publishes it).
 //!
 //! Both arms move together, so their trajectories must have the same number of 1 kHz samples.
 //! Each arm's trajectory is verified with [`bilbo_trajectory::verify()`] against that arm's *own*
@@ -16,7 +16,7 @@ use bilbo_config::JointLimits;
 use bilbo_trajectory::{DT, Joints, Peaks, Quantity, RestTolerance, Violation, verify};
 use serde::Serialize;
 
-use crate::arm::Arm;
+use crate::arm::ArmSide;
 use crate::commanded::CommandedState;
 
 /// Why a trajectory pair was rejected. Every variant names the arm; a limit violation names
@@ -42,7 +42,7 @@ pub enum Rejection {
     #[error("{arm} arm: the limits '{limits}' are unusable: {reason}")]
     BadLimits {
         /// Which arm.
-        arm: Arm,
+        arm: ArmSide,
         /// Name of the limit profile.
         limits: String,
         /// What is wrong with it.
@@ -55,7 +55,7 @@ pub enum Rejection {
     )]
     NotAtRest {
         /// Which arm.
-        arm: Arm,
+        arm: ArmSide,
         /// 1-based joint number.
         joint: usize,
         /// Its commanded backward-difference velocity.
@@ -67,7 +67,7 @@ pub enum Rejection {
     #[error("{arm} arm ({limits}): {} ({violations} violation(s) in all)", describe(.violation))]
     Violation {
         /// Which arm.
-        arm: Arm,
+        arm: ArmSide,
         /// Name of the limit profile checked against.
         limits: String,
         /// The first violation in time.
@@ -99,10 +99,10 @@ pub struct AcceptedPlan<'a> {
 
 impl<'a> AcceptedPlan<'a> {
     /// The trajectory of `arm`.
-    pub fn trajectory(&self, arm: Arm) -> &'a [Joints] {
+    pub fn trajectory(&self, arm: ArmSide) -> &'a [Joints] {
         match arm {
-            Arm::Left => self.left,
-            Arm::Right => self.right,
+            ArmSide::Left => self.left,
+            ArmSide::Right => self.right,
         }
     }
 
@@ -117,7 +117,7 @@ impl<'a> AcceptedPlan<'a> {
     }
 
     /// Peak |value| / limit per joint of `arm`'s trajectory (1 = at the limit).
-    pub fn peaks(&self, arm: Arm) -> &Peaks {
+    pub fn peaks(&self, arm: ArmSide) -> &Peaks {
         &self.peaks[arm.index()]
     }
 }
@@ -125,9 +125,9 @@ impl<'a> AcceptedPlan<'a> {
 /// Accepts `left` and `right` (1 kHz positions) for streaming, or says exactly why not.
 ///
 /// `left_now`/`right_now` are the arms' last commanded states (from their streamers'
-/// [`bilbo_trajectory::FciChecker`]s); each must be at rest, and its trajectory must start at
-/// its position to 1e-9 rad. `rest` is the band in which the last sample counts as at rest.
-/// The left arm is checked first; the first failure is reported.
+/// [`bilbo_trajectory::FciChecker`]s); each must be at rest, and then the pair must pass
+/// [`verify_bimanual`] from their positions. `rest` is the band in which the last sample counts
+/// as at rest. The arms are checked left first; the first failure is reported.
 #[allow(clippy::too_many_arguments)]
 pub fn accept_trajectory<'a>(
     left: &'a [Joints],
@@ -141,23 +141,7 @@ pub fn accept_trajectory<'a>(
     if left.is_empty() && right.is_empty() {
         return Err(Rejection::Empty);
     }
-    if left.len() != right.len() {
-        return Err(Rejection::LengthMismatch {
-            left: left.len(),
-            right: right.len(),
-        });
-    }
-    let arms = [
-        (Arm::Left, left, left_limits, left_now),
-        (Arm::Right, right, right_limits, right_now),
-    ];
-    let mut peaks = [Peaks::default(); 2];
-    for (arm, trajectory, limits, now) in arms {
-        limits.check().map_err(|reason| Rejection::BadLimits {
-            arm,
-            limits: limits.name.clone(),
-            reason,
-        })?;
+    for (arm, now) in [(ArmSide::Left, left_now), (ArmSide::Right, right_now)] {
         if let Some(j) = now.first_moving_joint() {
             return Err(Rejection::NotAtRest {
                 arm,
@@ -166,7 +150,47 @@ pub fn accept_trajectory<'a>(
                 acceleration: now.ddq[j],
             });
         }
-        let verdict = verify(trajectory, limits, rest, Some(&now.q));
+    }
+    let peaks = verify_bimanual(
+        [left, right],
+        [left_limits, right_limits],
+        [&left_now.q, &right_now.q],
+        rest,
+    )?;
+    Ok(AcceptedPlan { left, right, peaks })
+}
+
+/// The bimanual gate, the one check both the planner (before it publishes a motion) and the
+/// daemon (before it streams one) make: both arms' trajectories (`[left, right]`) have the same
+/// number of samples, because the arms move together sample for sample, and each passes
+/// [`bilbo_trajectory::verify()`] against that arm's *own* `limits` from that arm's `start`.
+/// Returns each arm's peaks.
+///
+/// # Errors
+/// Only [`Rejection::LengthMismatch`], [`Rejection::BadLimits`] or [`Rejection::Violation`];
+/// the arms are checked left first and the first failure is reported.
+pub fn verify_bimanual(
+    trajectories: [&[Joints]; 2],
+    limits: [&JointLimits; 2],
+    start: [&Joints; 2],
+    rest: RestTolerance,
+) -> Result<[Peaks; 2], Rejection> {
+    let [left, right] = trajectories;
+    if left.len() != right.len() {
+        return Err(Rejection::LengthMismatch {
+            left: left.len(),
+            right: right.len(),
+        });
+    }
+    let mut peaks = [Peaks::default(); 2];
+    for arm in ArmSide::BOTH {
+        let (trajectory, limits) = (trajectories[arm.index()], limits[arm.index()]);
+        limits.check().map_err(|reason| Rejection::BadLimits {
+            arm,
+            limits: limits.name.clone(),
+            reason,
+        })?;
+        let verdict = verify(trajectory, limits, rest, Some(start[arm.index()]));
         if let Some(violation) = verdict.first_violation {
             return Err(Rejection::Violation {
                 arm,
@@ -177,7 +201,7 @@ pub fn accept_trajectory<'a>(
         }
         peaks[arm.index()] = verdict.peaks;
     }
-    Ok(AcceptedPlan { left, right, peaks })
+    Ok(peaks)
 }
 
 #[cfg(test)]
@@ -220,10 +244,10 @@ mod tests {
         let plan = accept(&l, &r).unwrap();
         assert_eq!(plan.samples(), 2001);
         assert!((plan.duration_s() - 2.0).abs() < 1e-12);
-        assert!(plan.peaks(Arm::Left).velocity[0] > 0.1);
-        assert_eq!(plan.peaks(Arm::Left).velocity[2], 0.0);
-        assert!(plan.peaks(Arm::Right).velocity[2] > 0.1);
-        assert_eq!(plan.trajectory(Arm::Right).as_ptr(), r.as_ptr());
+        assert!(plan.peaks(ArmSide::Left).velocity[0] > 0.1);
+        assert_eq!(plan.peaks(ArmSide::Left).velocity[2], 0.0);
+        assert!(plan.peaks(ArmSide::Right).velocity[2] > 0.1);
+        assert_eq!(plan.trajectory(ArmSide::Right).as_ptr(), r.as_ptr());
     }
 
     #[test]
@@ -283,7 +307,7 @@ mod tests {
         else {
             panic!("{e:?}")
         };
-        assert_eq!(*arm, Arm::Right);
+        assert_eq!(*arm, ArmSide::Right);
         assert_eq!(limits, "fr3");
         assert_eq!(
             (violation.joint, violation.quantity),
@@ -306,7 +330,7 @@ mod tests {
         let Rejection::Violation { arm, violation, .. } = e else {
             panic!()
         };
-        assert_eq!(arm, Arm::Left);
+        assert_eq!(arm, ArmSide::Left);
         assert_eq!(violation.joint, 4);
         assert_eq!(violation.quantity, Quantity::Acceleration);
         assert!(violation.sample > 0 && violation.sample < l.len());
@@ -333,7 +357,7 @@ mod tests {
         let Rejection::Violation { arm, violation, .. } = &e else {
             panic!("{e:?}")
         };
-        assert_eq!((*arm, violation.joint), (Arm::Right, 6));
+        assert_eq!((*arm, violation.joint), (ArmSide::Right, 6));
         assert_eq!(violation.quantity, Quantity::StartPose);
         assert!(e.to_string().contains("commanded to hold"), "{e}");
         // Within 1e-9 it is accepted.
@@ -368,7 +392,7 @@ mod tests {
         assert!(matches!(
             e,
             Rejection::NotAtRest {
-                arm: Arm::Left,
+                arm: ArmSide::Left,
                 joint: 3,
                 ..
             }
@@ -404,10 +428,40 @@ mod tests {
             matches!(
                 e,
                 Rejection::BadLimits {
-                    arm: Arm::Right,
+                    arm: ArmSide::Right,
                     ..
                 }
             ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_gate_alone_verifies_each_arm_from_its_own_start() {
+        let mut right_start = HOME;
+        right_start[0] = 0.3;
+        let l = min_jerk(0, 0.2, 1.0, HOME);
+        let r = min_jerk(0, 0.2, 1.0, right_start);
+        let (fer, fr3) = (RobotModel::Fer.limits(), RobotModel::Fr3.limits());
+        let peaks = verify_bimanual(
+            [&l, &r],
+            [&fer, &fr3],
+            [&HOME, &right_start],
+            RestTolerance::default(),
+        )
+        .unwrap();
+        assert!(peaks[0].velocity[0] > 0.1 && peaks[1].velocity[0] > 0.1);
+        // The right trajectory checked from the left arm's start is a start-pose violation.
+        let e = verify_bimanual(
+            [&l, &r],
+            [&fer, &fr3],
+            [&HOME, &HOME],
+            RestTolerance::default(),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, Rejection::Violation { arm: ArmSide::Right, violation, .. }
+                if violation.quantity == Quantity::StartPose && violation.joint == 1),
             "{e}"
         );
     }
@@ -419,7 +473,13 @@ mod tests {
         let r = vec![HOME; 500];
         let e = accept(&l, &r).unwrap_err();
         assert!(
-            matches!(e, Rejection::Violation { arm: Arm::Left, .. }),
+            matches!(
+                e,
+                Rejection::Violation {
+                    arm: ArmSide::Left,
+                    ..
+                }
+            ),
             "{e}"
         );
     }

@@ -29,8 +29,8 @@ pub mod stop;
 pub mod streamer;
 pub mod supervisor;
 
-pub use acceptance::{AcceptedPlan, Rejection, accept_trajectory};
-pub use arm::Arm;
+pub use acceptance::{AcceptedPlan, Rejection, accept_trajectory, verify_bimanual};
+pub use arm::ArmSide;
 pub use clock::{Clock, SimClock};
 pub use commanded::CommandedState;
 pub use pacing::{Due, Pacer, Pacing};
@@ -41,7 +41,7 @@ pub use stop::{
     common_stop_duration, ticks, worst_case_stop_duration,
 };
 pub use streamer::{
-    ArmStreamer, Mode, Setpoint, StopCause, StopSettings, StreamerCounters, StreamerError,
+    ArmStreamer, CheckedSetpoint, Mode, StopCause, StopSettings, StreamerCounters, StreamerError,
     TickOutput,
 };
 pub use supervisor::{

@@ -81,9 +81,11 @@ pub enum StopCause {
     Prevented,
 }
 
-/// One commanded joint state, with the backward differences FCI will see.
+/// One commanded joint state that passed the arm's [`bilbo_trajectory::FciChecker`], with the
+/// backward differences FCI will see: what the 1 kHz loop may send. The loop writes it to the
+/// wire as a `bilbo_shm_types::JointSetpoint` (plus sequence, time stamp and history).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Setpoint {
+pub struct CheckedSetpoint {
     /// Position (rad).
     pub q: Joints,
     /// Backward-difference velocity (rad/s).
@@ -97,7 +99,7 @@ pub struct Setpoint {
 pub struct TickOutput {
     /// The checked setpoint to send, or `None`: send nothing this tick (a tick that did not
     /// advance, or `Faulted` while a hold would violate).
-    pub setpoint: Option<Setpoint>,
+    pub setpoint: Option<CheckedSetpoint>,
     /// The mode after this tick.
     pub mode: Mode,
     /// The index of the emitted sample in its sequence: the plan sample while streaming, the
@@ -420,7 +422,7 @@ impl<'a> ArmStreamer<'a> {
 
     fn output(
         &self,
-        setpoint: Option<Setpoint>,
+        setpoint: Option<CheckedSetpoint>,
         index: usize,
         done: bool,
         skipped: u64,
@@ -437,7 +439,7 @@ impl<'a> ArmStreamer<'a> {
     }
 
     /// Checks `q` as the next command; commits and returns the setpoint only if it passes.
-    fn checked(&mut self, q: &Joints) -> Result<Setpoint, Violation> {
+    fn checked(&mut self, q: &Joints) -> Result<CheckedSetpoint, Violation> {
         let mut trial = self.checker.clone();
         let mut first: Option<Violation> = None;
         let d = trial.step(q, 0, true, &mut |v| {
@@ -449,7 +451,7 @@ impl<'a> ArmStreamer<'a> {
             Some(v) => Err(v),
             None => {
                 self.checker = trial;
-                Ok(Setpoint {
+                Ok(CheckedSetpoint {
                     q: *q,
                     dq: d.velocity,
                     ddq: d.acceleration,

@@ -13,7 +13,7 @@
 
 use serde::Serialize;
 
-use crate::arm::Arm;
+use crate::arm::ArmSide;
 
 /// A termination signal the process received.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -103,7 +103,7 @@ impl Default for SupervisorBounds {
 pub struct SupervisorInputs {
     /// The time of the check (ns, the loop's clock).
     pub now_ns: u64,
-    /// Last good state sample per arm (index [`Arm::index`]).
+    /// Last good state sample per arm (index [`ArmSide::index`]).
     pub arm_state: [Freshness; 2],
     /// Error flags each arm reports (0: none; bits as on the wire).
     pub arm_error_flags: [u64; 2],
@@ -125,7 +125,7 @@ pub enum StopReason {
     #[error("{arm} arm reports errors (flags {flags:#x})")]
     ArmError {
         /// Which arm.
-        arm: Arm,
+        arm: ArmSide,
         /// Its error flags.
         flags: u64,
     },
@@ -133,7 +133,7 @@ pub enum StopReason {
     #[error("{arm} arm state is stale ({staleness:?}, bound {bound_ns} ns)")]
     ArmStateStale {
         /// Which arm.
-        arm: Arm,
+        arm: ArmSide,
         /// How stale.
         staleness: Staleness,
         /// The bound.
@@ -189,13 +189,13 @@ impl StopReason {
 
 /// The stop reason for this tick, if any (priority order in the module docs).
 pub fn check(bounds: &SupervisorBounds, inputs: &SupervisorInputs) -> Option<StopReason> {
-    for arm in Arm::BOTH {
+    for arm in ArmSide::BOTH {
         let flags = inputs.arm_error_flags[arm.index()];
         if flags != 0 {
             return Some(StopReason::ArmError { arm, flags });
         }
     }
-    for arm in Arm::BOTH {
+    for arm in ArmSide::BOTH {
         let bound_ns = bounds.max_arm_state_age_ns;
         if let Some(staleness) = inputs.arm_state[arm.index()].staleness(inputs.now_ns, bound_ns) {
             return Some(StopReason::ArmStateStale {
@@ -329,7 +329,7 @@ mod tests {
         assert_eq!(
             check(&bounds(), &i),
             Some(StopReason::ArmStateStale {
-                arm: Arm::Right,
+                arm: ArmSide::Right,
                 staleness: Staleness::Old {
                     age_ns: 20 * MS + 1
                 },
@@ -366,7 +366,7 @@ mod tests {
         assert_eq!(
             r,
             StopReason::ArmError {
-                arm: Arm::Right,
+                arm: ArmSide::Right,
                 flags: 4
             }
         );

@@ -12,7 +12,7 @@ use bilbo_control_core::stop::{StopDynamics, StopError, StopRung};
 use bilbo_control_core::streamer::{
     ArmStreamer, Mode, StopCause, StopSettings, StreamerError, TickOutput,
 };
-use bilbo_control_core::{Arm, CommandedState, accept_trajectory};
+use bilbo_control_core::{ArmSide, CommandedState, accept_trajectory};
 use bilbo_trajectory::{FciChecker, Joints, Quantity, RestTolerance, Violation};
 use common::{HOME, Target, centre, coast, plan_through};
 use proptest::prelude::*;
@@ -493,7 +493,7 @@ fn the_common_stop_duration_from_both_states_shortens_the_stop() {
         // Re-play the stream so far into the robot model.
         for q in plans[a].iter().take(stop_at as usize) {
             robots[a].receive(&TickOutput {
-                setpoint: Some(bilbo_control_core::Setpoint {
+                setpoint: Some(bilbo_control_core::CheckedSetpoint {
                     q: *q,
                     dq: robots[a].peek(q).0,
                     ddq: robots[a].peek(q).1,
@@ -525,7 +525,7 @@ fn the_common_stop_duration_from_both_states_shortens_the_stop() {
     for robot in &robots {
         assert!(robot.first_violation.is_none());
     }
-    let _ = Arm::Left;
+    let _ = ArmSide::Left;
 }
 
 impl Robot<'_> {
@@ -659,7 +659,7 @@ fn property_every_setpoint_of_both_arms_passes_the_fci_check_including_on_abort(
                 prop_assert!(
                     robots[a].first_violation.is_none(),
                     "{:?} arm: {:?}",
-                    Arm::BOTH[a],
+                    ArmSide::BOTH[a],
                     robots[a].first_violation
                 );
                 prop_assert!(robots[a].at_rest());

@@ -315,7 +315,7 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
     /// Writes one setpoint (with the history of the ones before it) to the arm.
     fn emit(
         &mut self,
-        sp: &bilbo_control_core::Setpoint,
+        sp: &bilbo_control_core::CheckedSetpoint,
         on_plan: bool,
         index: usize,
         t_ns: u64,

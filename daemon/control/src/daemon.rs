@@ -135,7 +135,7 @@ pub struct Daemon {
             (),
         >,
     >,
-    gripper_frames: Option<bilbo_planner::moves::GripperFrames>,
+    gripper_frames: Option<bilbo_motion_planning::GripperFrames>,
     recorder: Option<episode_run::Recording>,
     metrics_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::BagMetricsMsg, ()>>,
     markers_sub: Option<Subscriber<ipc::Service, bilbo_shm_types::MarkerFrame, ()>>,
@@ -286,7 +286,7 @@ impl Daemon {
                 (None, None)
             }
         };
-        let gripper_frames = match bilbo_planner::moves::GripperFrames::from_config(c) {
+        let gripper_frames = match bilbo_motion_planning::GripperFrames::from_config(c) {
             Ok(f) => Some(f),
             Err(e) => {
                 tracing::warn!(

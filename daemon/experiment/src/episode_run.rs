@@ -12,7 +12,7 @@ use std::sync::Mutex;
 
 use bilbo_config::BilboConfig;
 use bilbo_episode::{Action, DecisionRecord, Episode, Observation, Outcome, Reason, Step};
-use bilbo_planner::GripperFrames;
+use bilbo_motion_planning::GripperFrames;
 use bilbo_planner_service::codes::method_code;
 use bilbo_planner_service::{PlannerService, check_request};
 use bilbo_shm_types::{BagMetricsMsg, MethodCode, Metric, Name, PlanKind, PlanRequest};

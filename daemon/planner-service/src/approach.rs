@@ -4,7 +4,7 @@
 //! The bag hangs from the two grippers, so what it feels is their midpoint (the rim's centre):
 //! a motion whose midpoint peaks above the bag's fling threshold counts as a (weak) fling
 //! (`bilbo-surrogate`: `fling_min_speed_m_s` = 0.25 m/s by default; quasi-static moves must stay
-//! below it). The approach is [`bilbo_planner::plan_joint_move`] — one synchronised,
+//! below it). The approach is [`bilbo_motion_planning::plan_joint_move`] — one synchronised,
 //! jerk-limited straight line in joint space for both arms, verified against each arm's own
 //! limits — and its midpoint speed is measured by forward kinematics of every 1 ms sample.
 //!
@@ -15,7 +15,7 @@
 //! is rounded to whole milliseconds, so the result is measured again, and scaled again if needed.
 
 use bilbo_config::JointLimits;
-use bilbo_planner::{GripperFrames, MoveError, MoveSettings, plan_joint_move};
+use bilbo_motion_planning::{GripperFrames, MoveError, MoveSettings, plan_joint_move};
 use bilbo_shm_types::PlanStatus;
 use bilbo_trajectory::{DT, Joints, RestTolerance};
 
@@ -211,7 +211,7 @@ mod tests {
         // fractions the midpoint peaks at about 0.32 m/s — a fling to the bag.
         goal[0][3] += 0.8;
         goal[1][3] += 0.8;
-        let rest = bilbo_planner::rest_tolerance(&config);
+        let rest = bilbo_motion_planning::rest_tolerance(&config);
         let fast = plan_joint_move(
             start,
             goal,
@@ -269,7 +269,7 @@ mod tests {
         let start = [config.arms.left.start_q, config.arms.right.start_q];
         let mut goal = start;
         goal[0][6] += 0.1; // a wrist turn barely moves the TCP
-        let rest = bilbo_planner::rest_tolerance(&config);
+        let rest = bilbo_motion_planning::rest_tolerance(&config);
         let s = ApproachSettings::default();
         let a = plan_approach(start, goal, [&limits[0], &limits[1]], &frames, &s, rest).unwrap();
         assert_eq!(a.velocity_fraction, s.moves.joint_velocity_fraction);

@@ -12,8 +12,8 @@ use std::time::Instant;
 
 use bilbo_config::BilboConfig;
 use bilbo_demonstration::synthetic::{SyntheticFling, synthetic_fling};
-use bilbo_planner::PlanError;
-use bilbo_planner::from_recording::{
+use bilbo_motion_planning::PlanError;
+use bilbo_motion_planning::from_recording::{
     JointDemos, joint_demos_from_motive, joint_demos_from_recording,
 };
 

@@ -4,7 +4,8 @@
 //! message: it names what was wrong, where and why (the field, the arm, the joint, the sample,
 //! the number and the limit), never just "failed".
 
-use bilbo_planner::MoveError;
+use bilbo_control_core::Rejection;
+use bilbo_motion_planning::MoveError;
 use bilbo_shm_types::{MAX_TRAJECTORY_SAMPLES, PlanStatus, WireError};
 use bilbo_trajectory::Violation;
 
@@ -101,6 +102,10 @@ pub enum ServeError {
         /// The first violation.
         violation: Violation,
     },
+    /// The bimanual gate refused the motion for another reason (an arm's limit profile is
+    /// unusable).
+    #[error("the motion was refused: {0}")]
+    Rejected(Rejection),
 }
 
 impl ServeError {
@@ -122,7 +127,9 @@ impl ServeError {
             ServeError::TooLong { .. }
             | ServeError::TooShort { .. }
             | ServeError::Unsynchronised { .. } => PlanStatus::PlanningFailed,
-            ServeError::NotExecutable { .. } => PlanStatus::VerificationFailed,
+            ServeError::NotExecutable { .. } | ServeError::Rejected(_) => {
+                PlanStatus::VerificationFailed
+            }
         }
     }
 }

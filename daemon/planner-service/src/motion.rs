@@ -1,19 +1,21 @@
 //! One bimanual motion: what a request becomes, its verification, and its wire form.
 //!
 //! A [`Motion`] is both arms' 1 kHz positions from the request's start. It can only reach the
-//! wire as a [`VerifiedMotion`], which [`Motion::verify`] returns after the FCI-exact verifier
-//! (`bilbo_trajectory::verify`: backward differences at 1 ms, the start pose to 1e-9 rad, the
-//! stop after the last sample, each arm's own limits with the FR3 velocity curves) passed for
-//! both arms — so the `VERIFIED` flag of a header is never set on a motion that was not.
+//! wire as a [`VerifiedMotion`], which [`Motion::verify`] returns after the bimanual gate the
+//! daemon applies again before streaming (`bilbo_control_core::verify_bimanual`: equal lengths,
+//! and the FCI-exact verifier for each arm — backward differences at 1 ms, the start pose to
+//! 1e-9 rad, the stop after the last sample, the arm's own limits with the FR3 velocity curves)
+//! passed — so the `VERIFIED` flag of a header is never set on a motion that was not.
 
 use bilbo_config::JointLimits;
+use bilbo_control_core::{Rejection, verify_bimanual};
 use bilbo_shm_types::trajectory::{MIN_TRAJECTORY_SAMPLES, trajectory_header};
 use bilbo_shm_types::{
     BimanualSample, MAX_TRAJECTORY_SAMPLES, MethodCode, PlanKind, RobotModelCode, TrajectoryFlags,
     TrajectoryHeader,
 };
 use bilbo_trajectory::trajectory::backward_differences;
-use bilbo_trajectory::{Joints, RestTolerance, verify};
+use bilbo_trajectory::{Joints, RestTolerance};
 
 use crate::error::ServeError;
 
@@ -50,43 +52,48 @@ impl Motion {
         self.samples().saturating_sub(1) as f64 * bilbo_trajectory::DT
     }
 
-    /// Checks that the motion fits one trajectory sample and passes the verifier for each arm's
-    /// own `limits` from its start; the first violation is the error.
+    /// Checks that the motion fits one trajectory sample and passes the bimanual gate
+    /// ([`bilbo_control_core::verify_bimanual`], the daemon's own) for each arm's own `limits`
+    /// from its start; the first failure is the error.
     ///
     /// # Errors
     /// [`ServeError::Unsynchronised`], [`ServeError::TooShort`], [`ServeError::TooLong`],
-    /// [`ServeError::NotExecutable`].
+    /// [`ServeError::NotExecutable`], [`ServeError::Rejected`].
     pub fn verify(
         self,
         limits: [&JointLimits; 2],
         rest: RestTolerance,
     ) -> Result<VerifiedMotion, ServeError> {
-        if self.left.len() != self.right.len() {
-            return Err(ServeError::Unsynchronised {
-                left: self.left.len(),
-                right: self.right.len(),
-            });
-        }
-        let n = self.samples();
-        if n < MIN_TRAJECTORY_SAMPLES {
-            return Err(ServeError::TooShort { samples: n });
-        }
-        if n > MAX_TRAJECTORY_SAMPLES {
-            return Err(ServeError::TooLong { samples: n });
-        }
-        for (arm, (positions, name)) in [(&self.left, "left"), (&self.right, "right")]
-            .into_iter()
-            .enumerate()
-        {
-            let verdict = verify(positions, limits[arm], rest, Some(&self.start[arm]));
-            if let Some(violation) = verdict.first_violation {
-                return Err(ServeError::NotExecutable {
-                    arm: name,
-                    robot: limits[arm].name.clone(),
-                    violation,
-                });
+        // A count is only meaningful for two halves of one length; unequal ones are the gate's
+        // first refusal.
+        if self.left.len() == self.right.len() {
+            let n = self.samples();
+            if n < MIN_TRAJECTORY_SAMPLES {
+                return Err(ServeError::TooShort { samples: n });
+            }
+            if n > MAX_TRAJECTORY_SAMPLES {
+                return Err(ServeError::TooLong { samples: n });
             }
         }
+        let starts = [&self.start[0], &self.start[1]];
+        verify_bimanual([&self.left, &self.right], limits, starts, rest).map_err(|rejection| {
+            match rejection {
+                Rejection::LengthMismatch { left, right } => {
+                    ServeError::Unsynchronised { left, right }
+                }
+                Rejection::Violation {
+                    arm,
+                    limits,
+                    violation,
+                    ..
+                } => ServeError::NotExecutable {
+                    arm: arm.name(),
+                    robot: limits,
+                    violation,
+                },
+                other => ServeError::Rejected(other),
+            }
+        })?;
         Ok(VerifiedMotion(self))
     }
 }

@@ -2,14 +2,14 @@
 //! request turned into a verified motion.
 //!
 //! - **Dynamic primitive** (method m): the fling of method m (planned by
-//!   [`bilbo_planner::plan_bimanual`] on first use and kept, failures too: planning is
+//!   [`bilbo_motion_planning::plan_bimanual`] on first use and kept, failures too: planning is
 //!   deterministic, so a method that failed once fails again), preceded by the slow
 //!   [`crate::approach`] from the request's start to the fling's first sample. The approach ends
 //!   at rest exactly on that sample and the fling starts from rest there, so the two are joined
 //!   on it (it appears once). A start already equal to the fling's first sample (to 1e-9 rad,
 //!   the verifier's start tolerance) gets no approach; its first sample is then set to the
 //!   request's start exactly, so header and first sample agree bit for bit.
-//! - **Refinement step**: [`bilbo_planner::plan_refinement_move`] — each gripper moves half the
+//! - **Refinement step**: [`bilbo_motion_planning::plan_refinement_move`] — each gripper moves half the
 //!   step along world x, in opposite directions, orientation kept, quasi-static.
 //!
 //! Either way the whole motion is verified for both arms against their own limits from the
@@ -21,8 +21,8 @@
 use std::collections::HashMap;
 
 use bilbo_config::{BilboConfig, JOINTS, JointLimits, Method};
-use bilbo_planner::from_recording::JointDemos;
-use bilbo_planner::{
+use bilbo_motion_planning::from_recording::JointDemos;
+use bilbo_motion_planning::{
     GripperFrames, MoveError, MoveSettings, PlanError, plan_bimanual, plan_refinement_move,
     rest_tolerance,
 };

@@ -12,7 +12,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use bilbo_config::BilboConfig;
-use bilbo_planner::GripperFrames;
+use bilbo_motion_planning::GripperFrames;
 use bilbo_planner_service::midpoint_speeds;
 use bilbo_shm_types::domain::{remove_global_mgmt_files, unique_test_prefix};
 use bilbo_shm_types::{
@@ -260,7 +260,7 @@ impl Ends {
         assert_eq!(t.left[0], request.start_left);
         assert_eq!(t.right[0], request.start_right);
         let (l, r) = self.config.arm_limits();
-        let rest = bilbo_planner::rest_tolerance(&self.config);
+        let rest = bilbo_motion_planning::rest_tolerance(&self.config);
         for (q, limits, start) in [
             (&t.left, &l, &request.start_left),
             (&t.right, &r, &request.start_right),

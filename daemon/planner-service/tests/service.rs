@@ -53,7 +53,7 @@ fn check_dynamic_primitive(service: &mut PlannerService, method: Method, id: u64
     assert!(approach < MIDPOINT_SPEED_BOUND_M_S, "{approach}");
     assert_eq!(Some(approach), m.approach_peak_midpoint_speed_m_s);
     let (l, rr) = config.arm_limits();
-    let rest = bilbo_planner::rest_tolerance(&config);
+    let rest = bilbo_motion_planning::rest_tolerance(&config);
     assert!(verify(&m.left, &l, rest, Some(&r.start[0])).passed());
     assert!(verify(&m.right, &rr, rest, Some(&r.start[1])).passed());
     let header = served.header(id, service.robots());

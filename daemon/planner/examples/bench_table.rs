@@ -3,7 +3,7 @@
 //! by PyPI clarabel and osqp with numpy matrix building, and unconstrained rollouts with
 //! movement-primitives and pydmps) run right after, in the same minute, and their ratios print.
 //!
-//! `cargo run --release -p bilbo-planner --example bench_table -- [--repeats N] [--peers PYTHON]`
+//! `cargo run --release -p bilbo-motion-planning --example bench_table -- [--repeats N] [--peers PYTHON]`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::time::Instant;
@@ -130,7 +130,8 @@ fn main() {
         rows.push((
             "recording -> both arms' joint demos (read, process, path IK)",
             median_ms(repeats, || {
-                bilbo_planner::joint_demos_from_motive(&rec, &config).expect("real recording");
+                bilbo_motion_planning::joint_demos_from_motive(&rec, &config)
+                    .expect("real recording");
             }),
             Some(100.0),
         ));

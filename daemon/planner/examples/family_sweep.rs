@@ -2,7 +2,7 @@
 //! family, and every failure with its reason.
 //!
 //! ```sh
-//! cargo run --release -p bilbo-planner --example family_sweep -- [--joint N] [--takes N] [--seed S]
+//! cargo run --release -p bilbo-motion-planning --example family_sweep -- [--joint N] [--takes N] [--seed S]
 //! ```
 //!
 //! Joint demonstrations need nothing else; the take families are derived from the real take
@@ -65,7 +65,7 @@ fn main() {
         config.demonstration.right_body.as_str(),
     ];
     let source = read_motive_csv(&take, &RigidBodyOptions::bodies(names)).unwrap();
-    let real = bilbo_planner::joint_demos_from_motive(&take, &config).unwrap();
+    let real = bilbo_motion_planning::joint_demos_from_motive(&take, &config).unwrap();
     println!(
         "the real take: IK largest joint speed left {:.2}, right {:.2} rad/s, DLS samples {:?}, fit {:?}, {:.1} ms",
         real.summary.ik_largest_velocity_rad_s[0],

@@ -10,7 +10,7 @@ use bilbo_families::{
     TakeCase, joint_demo_family, one_change_variants, take_family, write_variant,
 };
 use bilbo_mocap::{DEFAULT_MAX_GAP_FRAMES, RigidBodyOptions, read_motive_csv};
-use bilbo_planner::{PlanError, joint_demos_from_motive};
+use bilbo_motion_planning::{PlanError, joint_demos_from_motive};
 use common::families::{METHODS, Outcome, run_joint_case, run_take_case, summarise};
 use rayon::prelude::*;
 

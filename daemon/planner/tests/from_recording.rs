@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use bilbo_config::{JOINTS, Method, RobotModel};
-use bilbo_planner::{joint_demos_from_motive, plan_bimanual, rest_tolerance};
+use bilbo_motion_planning::{joint_demos_from_motive, plan_bimanual, rest_tolerance};
 use bilbo_trajectory::{Joints, verify};
 
 fn authors_uc() -> Option<Vec<Joints>> {

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 use bilbo_config::Method;
-use bilbo_planner::plan_joint_demo;
+use bilbo_motion_planning::plan_joint_demo;
 use bilbo_trajectory::{JointDemo, Joints};
 
 fn demo() -> Option<JointDemo> {

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)]
 
 use bilbo_config::{BilboConfig, JOINTS, Method, RobotModel};
-use bilbo_planner::{PlanError, plan_joint_demo, rest_tolerance};
+use bilbo_motion_planning::{PlanError, plan_joint_demo, rest_tolerance};
 use bilbo_trajectory::{JointDemo, Joints, verify};
 use proptest::prelude::*;
 
@@ -158,7 +158,7 @@ fn bimanual_plans_are_synchronised_and_executable() {
         .collect();
     let right = JointDemo::new(120.0, right_rows).unwrap();
     for method in [Method::Tau, Method::Tc, Method::Opt] {
-        let (l, r) = bilbo_planner::plan_bimanual(&left, &right, method, &config)
+        let (l, r) = bilbo_motion_planning::plan_bimanual(&left, &right, method, &config)
             .unwrap_or_else(|e| panic!("{method:?}: {e}"));
         assert_eq!(l.trajectory.len(), r.trajectory.len(), "{method:?}");
         let rest = rest_tolerance(&config);

@@ -4,7 +4,7 @@
 //! Forward kinematics of each arm with the Franka Hand's TCP (`bilbo_kinematics`), then each
 //! arm's base pose in the world (`bilbo_demonstration::Frames`, the same frames the planner
 //! plans the demonstration in). The gripper distance the bag uses is `|x_right − x_left|` of
-//! the result, the same quantity as `bilbo_planner::moves::gripper_distance_m`.
+//! the result, the same quantity as `bilbo_motion_planning::moves::gripper_distance_m`.
 
 use bilbo_demonstration::Frames;
 use bilbo_kinematics::Tool;

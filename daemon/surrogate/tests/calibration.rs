@@ -38,7 +38,7 @@ fn plans() -> &'static Plans {
         let config = bilbo_config::defaults().unwrap();
         let frames = config.demonstration.frames.resolve().unwrap();
         let recording = synthetic_fling(&SyntheticFling::default()).unwrap();
-        let demos = bilbo_planner::from_recording::joint_demos_from_recording(
+        let demos = bilbo_motion_planning::from_recording::joint_demos_from_recording(
             &recording,
             &config,
             Instant::now(),
@@ -46,8 +46,9 @@ fn plans() -> &'static Plans {
         .expect("the default synthetic demonstration must pass both arms' path IK");
         let path = |method: Method| -> Vec<Grippers> {
             let t = Instant::now();
-            let (l, r) = bilbo_planner::plan_bimanual(&demos.left, &demos.right, method, &config)
-                .unwrap_or_else(|e| panic!("{method:?} must plan both arms: {e}"));
+            let (l, r) =
+                bilbo_motion_planning::plan_bimanual(&demos.left, &demos.right, method, &config)
+                    .unwrap_or_else(|e| panic!("{method:?} must plan both arms: {e}"));
             assert_eq!(l.trajectory.len(), r.trajectory.len());
             eprintln!(
                 "{}: {:.3} s ({} samples), planned in {:.2} s",
@@ -270,7 +271,7 @@ fn the_paper_s_experiment_1_pattern_on_the_other_bags() {
 }
 
 /// The bag reads the same gripper distance as the planner's refinement moves and the control
-/// (`bilbo_planner::moves::gripper_distance_m`) for the same joint positions.
+/// (`bilbo_motion_planning::moves::gripper_distance_m`) for the same joint positions.
 #[test]
 fn the_gripper_distance_agrees_with_the_planner_s() {
     let config = bilbo_config::defaults().unwrap();
@@ -280,7 +281,7 @@ fn the_gripper_distance_agrees_with_the_planner_s() {
     for (ql, qr) in [(ready, ready), (ready, bent), (bent, ready)] {
         let (l, r) = tcp_positions_world(&ql, &qr, &frames);
         let ours = gripper_distance_m(l, r);
-        let planner = bilbo_planner::moves::gripper_distance_m(&ql, &qr, &config).unwrap();
+        let planner = bilbo_motion_planning::moves::gripper_distance_m(&ql, &qr, &config).unwrap();
         assert!((ours - planner).abs() < 1e-12, "{ours} vs {planner}");
     }
 }

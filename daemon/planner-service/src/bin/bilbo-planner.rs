@@ -23,7 +23,7 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
 use bilbo_config::BilboConfig;
-use bilbo_planner::from_recording::DemonstrationSummary;
+use bilbo_motion_planning::from_recording::DemonstrationSummary;
 use bilbo_planner_service::codes::model_code;
 use bilbo_planner_service::service::Settings;
 use bilbo_planner_service::{

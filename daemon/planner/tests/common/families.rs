@@ -6,7 +6,9 @@ use std::path::Path;
 
 use bilbo_config::{BilboConfig, Method};
 use bilbo_families::{JointDemoCase, TakeCase};
-use bilbo_planner::{joint_demos_from_motive, plan_bimanual, plan_joint_demo, rest_tolerance};
+use bilbo_motion_planning::{
+    joint_demos_from_motive, plan_bimanual, plan_joint_demo, rest_tolerance,
+};
 use bilbo_trajectory::verify;
 
 /// The methods that must always produce an executable plan.

@@ -28,14 +28,15 @@ pub fn planned_fling() -> &'static [Pair] {
         let config = config();
         let t = Instant::now();
         let recording = synthetic_fling(&SyntheticFling::default()).unwrap();
-        let demos = bilbo_planner::from_recording::joint_demos_from_recording(
+        let demos = bilbo_motion_planning::from_recording::joint_demos_from_recording(
             &recording,
             config,
             Instant::now(),
         )
         .expect("the default synthetic demonstration passes both arms' path IK");
-        let (l, r) = bilbo_planner::plan_bimanual(&demos.left, &demos.right, Method::Opt, config)
-            .expect("Opt-DMP plans both arms");
+        let (l, r) =
+            bilbo_motion_planning::plan_bimanual(&demos.left, &demos.right, Method::Opt, config)
+                .expect("Opt-DMP plans both arms");
         eprintln!(
             "planned the Opt-DMP fling: {} samples in {:.1} s",
             l.trajectory.len(),
