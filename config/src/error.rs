@@ -26,6 +26,14 @@ pub enum ConfigError {
         /// The parser's message.
         message: String,
     },
+    /// `--profile` names no embedded profile.
+    #[error("unknown configuration profile `{name}` (known profiles: {known})")]
+    UnknownProfile {
+        /// The name as given.
+        name: String,
+        /// The known names, comma-separated.
+        known: String,
+    },
     /// A `--set KEY=VALUE` override is malformed.
     #[error("override `{text}`: {reason}")]
     Override {

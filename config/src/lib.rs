@@ -4,18 +4,21 @@
 //!   position-dependent velocity curves.
 //! - [`envelope`]: the planner's envelope, "strictest of both arms at 98 %".
 //! - [`schema`]: the configuration tree; [`load`] layers embedded defaults, a file and
-//!   `--set KEY=VALUE` overrides, and reports bad input with file, key, value and expectation.
+//!   `--set KEY=VALUE` overrides, and reports bad input with file, key, value and expectation;
+//!   [`load_with_profile`] adds a named [`profile`] (`dev-host`) between the file and `--set`.
 
 pub mod envelope;
 pub mod error;
 pub mod load;
+pub mod profile;
 pub mod robot;
 pub mod schema;
 pub mod validate;
 
 pub use envelope::{scaled, strictest};
 pub use error::ConfigError;
-pub use load::{DEFAULT_TOML, LoadedConfig, defaults, load};
+pub use load::{DEFAULT_TOML, LoadedConfig, defaults, load, load_with_profile};
+pub use profile::{DEV_HOST, PROFILES, Profile, profile};
 pub use robot::{JOINTS, JointLimits, RobotModel, VelocityCurve};
 pub use schema::*;
 

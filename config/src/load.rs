@@ -1,5 +1,6 @@
-//! Layered loading: embedded defaults, then an optional file, then `--set KEY=VALUE` overrides,
-//! each layer replacing single keys of the one below. Every leaf remembers which layer set it, so
+//! Layered loading: embedded defaults, then an optional file, then an optional named profile
+//! ([`crate::profile`]), then `--set KEY=VALUE` overrides, each layer replacing single keys of
+//! the one below. Every leaf remembers which layer set it, so
 //! an error names the file (or override) a bad value came from.
 
 use std::collections::BTreeMap;
@@ -40,15 +41,21 @@ pub fn defaults() -> Result<BilboConfig, ConfigError> {
 /// Loads defaults ← `file` ← `overrides` (each `a.b.c=value`, the value in TOML syntax; a bare
 /// word is taken as a string), then type-checks and validates the result.
 pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<LoadedConfig, ConfigError> {
-    let mut merged: Table = DEFAULT_TOML.parse().map_err(|e: toml::de::Error| {
-        // The embedded defaults are tested; this is unreachable unless the binary is corrupted.
-        ConfigError::Value {
-            origin: DEFAULTS_ORIGIN.into(),
-            key: String::new(),
-            value: String::new(),
-            expected: format!("valid TOML ({e})"),
-        }
-    })?;
+    load_with_profile(file, None, overrides)
+}
+
+/// Loads defaults ← `file` ← the profile called `profile` ← `overrides`, then type-checks and
+/// validates the result ([`load`] without a profile).
+///
+/// # Errors
+/// [`ConfigError::UnknownProfile`] for a name no profile has, and every error of [`load`].
+pub fn load_with_profile(
+    file: Option<&Path>,
+    profile: Option<&str>,
+    overrides: &[String],
+) -> Result<LoadedConfig, ConfigError> {
+    let profile = profile.map(crate::profile::profile).transpose()?;
+    let mut merged = embedded_table(DEFAULT_TOML, DEFAULTS_ORIGIN)?;
     let mut origins = BTreeMap::new();
     record_origins(&merged, "", DEFAULTS_ORIGIN, &mut origins);
 
@@ -74,6 +81,13 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<LoadedConfig, C
         merge(&mut merged, table);
     }
 
+    if let Some(profile) = profile {
+        let origin = format!("profile {}", profile.name);
+        let table = embedded_table(profile.toml, &origin)?;
+        record_origins(&table, "", &origin, &mut origins);
+        merge(&mut merged, table);
+    }
+
     for text in overrides {
         let (key, value) = parse_override(text)?;
         set_path(&mut merged, &key, value).map_err(|reason| ConfigError::Override {
@@ -93,6 +107,18 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<LoadedConfig, C
         expected: v.expected,
     })?;
     Ok(LoadedConfig { config, origins })
+}
+
+/// An embedded TOML text (the defaults, a profile) as a table. They are tested, so this fails
+/// only in a corrupted binary; the error still names which text.
+fn embedded_table(text: &str, origin: &str) -> Result<Table, ConfigError> {
+    text.parse()
+        .map_err(|e: toml::de::Error| ConfigError::Value {
+            origin: origin.to_owned(),
+            key: String::new(),
+            value: String::new(),
+            expected: format!("valid TOML ({e})"),
+        })
 }
 
 fn typed(merged: &Table, origins: &BTreeMap<String, String>) -> Result<BilboConfig, ConfigError> {

@@ -41,7 +41,8 @@ pub struct DemoArgs {
     /// Configuration file layered over the embedded defaults.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Change one configuration key (repeatable).
+    /// Change one configuration key (repeatable; wins over the `dev-host` profile the demo
+    /// runs with).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     overrides: Vec<String>,
 }
@@ -96,24 +97,18 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::Input(format!("--out {}: {e}", out.display())))?;
     let domain = format!("bilbo_demo{}_", std::process::id());
-    // A development machine is not a robot PC: without PREEMPT_RT and an isolated core its
-    // scheduler loses whole 1 ms periods now and then, and each delays that arm's stream by a
-    // tick. The demo's simulated arms therefore buffer 50 ms of setpoints (production: 2 ms),
-    // the daemon keeps 50 setpoints written ahead of each arm (production: 4), the arms
-    // tolerate 200 ms without a new setpoint before the lost-packet stop (Franka: 20 ms), and
-    // the daemon's supervision bounds are widened to match; every setpoint is still checked
-    // against the limits exactly as the Franka controller does.
-    let mut overrides = vec![
-        "control.max_arm_state_age_ms=1000".to_owned(),
-        "control.max_index_divergence=1000".to_owned(),
-        "control.setpoint_lead=50".to_owned(),
-    ];
-    overrides.extend(a.overrides.iter().cloned());
+    // The demo runs on the machine at hand, not on a robot PC: the daemon runs with the
+    // `dev-host` profile (its wide supervision bounds and 50-setpoint lead:
+    // config/profiles/dev-host.toml), and the simulated arms buffer 50 ms of setpoints (production: 2 ms) and tolerate 200 ms
+    // without a new setpoint before the lost-packet stop (Franka: 20 ms); every setpoint is
+    // still checked against the limits exactly as the Franka controller does.
+    let mut overrides = a.overrides.clone();
     overrides.push(format!("control.recording_dir={}", out.display()));
     let stack_args = StackArgs {
         domain: Some(domain.clone()),
         prefix: "bilbo".into(),
         config: a.config.clone(),
+        profile: Some(bilbo_config::DEV_HOST.into()),
         overrides: overrides.clone(),
     };
     let config = stack_args.load_config().map_err(Failure::Input)?.config;
@@ -130,6 +125,7 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         domain: Some(domain.clone()),
         prefix: "bilbo".into(),
         config: a.config.clone(),
+        profile: Some(bilbo_config::DEV_HOST.into()),
         overrides,
         bag: a.bag.clone(),
         state: "hard".into(),

@@ -84,6 +84,7 @@ pub fn run_up(a: UpArgs) -> Result<ExitCode, Failure> {
         domain: a.stack.domain.clone(),
         prefix: a.stack.prefix.clone(),
         config: a.stack.config.clone(),
+        profile: a.stack.profile.clone(),
         overrides: a.stack.overrides.clone(),
         bag: a.bag.clone(),
         state: a.state.clone(),

@@ -18,6 +18,8 @@ pub struct StackSpec {
     pub prefix: String,
     /// Configuration file for every process.
     pub config: Option<PathBuf>,
+    /// The configuration profile (`--profile`) of every process that reads the configuration.
+    pub profile: Option<String>,
     /// `--set` overrides for every process that reads the configuration.
     pub overrides: Vec<String>,
     /// The bag the simulated mocap source and perception use.
@@ -83,6 +85,9 @@ impl StackSpec {
 
     fn with_overrides(&self) -> Vec<String> {
         let mut v = self.common();
+        if let Some(p) = &self.profile {
+            v.extend(["--profile".to_owned(), p.clone()]);
+        }
         for o in &self.overrides {
             v.extend(["--set".to_owned(), o.clone()]);
         }

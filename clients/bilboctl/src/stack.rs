@@ -24,7 +24,11 @@ impl Stack {
     /// Joins the stack `args` names (no process is started).
     pub fn join(args: &StackArgs) -> Result<Stack, Failure> {
         let names = args.names().map_err(Failure::Input)?;
-        let loaded = bilbo_config::load(args.config.as_deref(), &args.overrides)?;
+        let loaded = bilbo_config::load_with_profile(
+            args.config.as_deref(),
+            args.profile.as_deref(),
+            &args.overrides,
+        )?;
         bilbo_process::access::check_configured_user(&loaded.config.access.user)
             .map_err(|e| Failure::Denied(format!("refused: {e}")))?;
         let node = bilbo_process::create_node(args.domain.as_deref(), "bilboctl").map_err(|e| {

@@ -18,6 +18,10 @@ pub struct StackArgs {
     /// Configuration file layered over the embedded defaults.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// A named configuration profile layered over `--config` and under `--set`
+    /// (`dev-host`: a development machine's wide supervision bounds; never for a real robot).
+    #[arg(long, value_name = "NAME")]
+    pub profile: Option<String>,
     /// Change one configuration key (`--set planner.method=tau`); repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
@@ -29,11 +33,16 @@ impl StackArgs {
         ServiceNames::new(&self.prefix).map_err(|e| format!("--prefix {:?}: {e}", self.prefix))
     }
 
-    /// The configuration: embedded defaults, then `--config`, then each `--set`; and this
-    /// process must run as its `access.user` when one is set ([`crate::access`]).
+    /// The configuration: embedded defaults, then `--config`, then `--profile`, then each
+    /// `--set`; and this process must run as its `access.user` when one is set
+    /// ([`crate::access`]).
     pub fn load_config(&self) -> Result<bilbo_config::LoadedConfig, String> {
-        let loaded = bilbo_config::load(self.config.as_deref(), &self.overrides)
-            .map_err(|e| e.to_string())?;
+        let loaded = bilbo_config::load_with_profile(
+            self.config.as_deref(),
+            self.profile.as_deref(),
+            &self.overrides,
+        )
+        .map_err(|e| e.to_string())?;
         crate::access::check_configured_user(&loaded.config.access.user)
             .map_err(|e| e.to_string())?;
         Ok(loaded)

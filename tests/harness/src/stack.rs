@@ -268,36 +268,25 @@ impl Stack {
         n
     }
 
-    /// Starts bilbo-control with supervision bounds for a noisy shared VM (arm-state age 1 s
-    /// instead of 50 ms, arm divergence 1000 samples instead of 20: each period one arm thread
-    /// loses delays that arm by one sample; the bound logic is tested with a simulated clock in
-    /// bilbo-control-core; a setpoint lead of 50, the same 50 ms of stall tolerance the arms'
-    /// 50-deep jitter buffer gives them, unless `extra` sets `control.setpoint_lead` itself).
-    /// Episode recordings go to the scratch directory's `recordings/` (the embedded default,
-    /// `bilbo-recordings`, is relative to the working directory: the crate's source tree under
-    /// `cargo test`) unless `extra` sets `control.recording_dir` itself.
+    /// Starts bilbo-control with the `dev-host` configuration profile: this machine is a noisy
+    /// shared VM, whose lost periods each delay an arm by one sample (the bounds' logic is
+    /// tested with a simulated clock in bilbo-control-core), and the profile's lead of 50
+    /// setpoints matches the 50 ms of stall the arms' 50-deep jitter buffer rides out. `extra`
+    /// comes after the profile, so its `--set`s win over it. Episode recordings go to the
+    /// scratch directory's `recordings/` (the embedded default, `bilbo-recordings`, is relative
+    /// to the working directory: the crate's source tree under `cargo test`) unless `extra`
+    /// sets `control.recording_dir` itself.
     pub fn spawn_control(&mut self, extra: &[&str]) -> usize {
         let recordings = format!(
             "control.recording_dir={}",
             self.path("recordings").display()
         );
-        let mut args = vec![
-            "--set",
-            "control.max_arm_state_age_ms=1000",
-            "--set",
-            "control.max_index_divergence=1000",
-        ];
+        let mut args = vec!["--profile", bilbo_config::DEV_HOST];
         if !extra
             .iter()
             .any(|a| a.starts_with("control.recording_dir="))
         {
             args.extend(["--set", recordings.as_str()]);
-        }
-        if !extra
-            .iter()
-            .any(|a| a.starts_with("control.setpoint_lead="))
-        {
-            args.extend(["--set", "control.setpoint_lead=50"]);
         }
         args.extend_from_slice(extra);
         self.spawn("bilbo-control", &args)
