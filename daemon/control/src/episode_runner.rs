@@ -17,7 +17,7 @@ use bilbo_episode::{
     Action, DecisionRecord, EndKind, Ending, EngineCommand, EngineEvent, EnginePhase, EngineTiming,
     EpisodeEngine, MarkerWatch, Mode, Notice, PlanOrder, Reason,
 };
-use bilbo_planner::GripperFrames;
+use bilbo_motion_planning::GripperFrames;
 use bilbo_planner_service::episode_orders::{plan_request, settled_metrics};
 use bilbo_shm_types::{
     Arm, BagMetricsMsg, EpisodeCommand, EpisodeMode, EpisodePhase, EpisodeStage, EventKind, Field,

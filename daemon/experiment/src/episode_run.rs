@@ -15,7 +15,7 @@ use bilbo_config::BilboConfig;
 use bilbo_episode::{
     DecisionRecord, EndKind, EngineCommand, EngineEvent, EngineTiming, EpisodeEngine, Notice,
 };
-use bilbo_planner::GripperFrames;
+use bilbo_motion_planning::GripperFrames;
 use bilbo_planner_service::codes::method_code;
 use bilbo_planner_service::episode_orders::{plan_request, settled_metrics};
 use bilbo_planner_service::{PlannerService, check_request};

@@ -5,7 +5,7 @@
 //! - no core crate depends, directly or through another workspace crate, on a crate of the
 //!   process layer (iceoryx2, the wire contract, signals, sd-notify, libc, ...);
 //! - no core crate's `src/` spawns a thread or reads the wall clock; `std::time::Instant`
-//!   appears only where a planner reports how long it took (`bilbo-dmp`, `bilbo-planner`).
+//!   appears only where a planner reports how long it took (`bilbo-dmp`, `bilbo-motion-planning`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -16,7 +16,7 @@ const CORE: &[(&str, &str)] = &[
     ("bilbo-trajectory", "daemon/trajectory"),
     ("bilbo-kinematics", "daemon/kinematics"),
     ("bilbo-dmp", "daemon/dmp"),
-    ("bilbo-planner", "daemon/planner"),
+    ("bilbo-motion-planning", "daemon/planner"),
     ("bilbo-metrics", "daemon/metrics"),
     ("bilbo-mocap", "daemon/mocap"),
     ("bilbo-demonstration", "daemon/demonstration"),
