@@ -99,9 +99,10 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     let domain = format!("bilbo_demo{}_", std::process::id());
     // The demo runs on the machine at hand, not on a robot PC: the daemon runs with the
     // `dev-host` profile (its wide supervision bounds and 50-setpoint lead:
-    // config/profiles/dev-host.toml), and the simulated arms buffer 50 ms of setpoints (production: 2 ms) and tolerate 200 ms
-    // without a new setpoint before the lost-packet stop (Franka: 20 ms); every setpoint is
-    // still checked against the limits exactly as the Franka controller does.
+    // config/profiles/dev-host.toml), and the simulated arms buffer 50 ms of setpoints
+    // (production: 2 ms) and tolerate 200 ms without a new setpoint before the lost-packet stop
+    // (Franka: 20 ms); every setpoint is still checked against the limits exactly as the
+    // Franka controller does.
     let mut overrides = a.overrides.clone();
     overrides.push(format!("control.recording_dir={}", out.display()));
     let stack_args = StackArgs {
@@ -138,128 +139,15 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
     };
     let stack = Stack::join(&stack_args)?;
     let mut procs = spec.start()?;
-    let result = (|| {
-        procs.wait_ready(&stack, Duration::from_secs(60))?;
-        println!("stack ready after {:.1} s", started.elapsed().as_secs_f64());
-        let spec = StartSpec {
-            bag: a.bag.clone(),
-            state: StateArg::Hard,
-            mode: ModeArg::Bilbo,
-            method: a.method,
-        };
-        let cmd = spec.command(1)?;
-        let reply = stack.command(|id| with_id(cmd, id), Duration::from_secs(10))?;
-        println!("{}", reply.text.as_str().unwrap_or(""));
-        if reply.status != ReplyStatus::Accepted.code() {
-            return Err(Failure::Negative(
-                reply.text.as_str().unwrap_or("rejected").to_owned(),
-            ));
-        }
-        let events_path = out.join("events.jsonl");
-        let mut events = std::fs::File::create(&events_path)
-            .map_err(|e| Failure::Input(format!("{}: {e}", events_path.display())))?;
-        let mut lines: Vec<EpisodeEvent> = Vec::new();
-        let e = &config.episode;
-        let phase = watch(
-            &stack,
-            true,
-            false,
-            (
-                e.open_area_ratio,
-                e.open_volume_ratio,
-                e.elongation_tolerance,
-            ),
-            Some(Duration::from_secs(600)),
-            |ev| {
-                let _ = writeln!(events, "{}", event_json(ev));
-                lines.push(*ev);
-            },
-            &stop,
-        )?;
-        let status = stack.status().ok();
-        let summary = out.join("summary.md");
-        let mut s = String::new();
-        s.push_str("# bilbo demo\n\n");
-        s.push_str(&format!(
-            "- bag {} (hard state), mode bilbo, method {:?}, seed {}\n- outcome: {}\n- actions: {}\n\n",
-            a.bag,
-            a.method,
-            a.seed,
-            phase.map_or("interrupted", EpisodePhase::name),
-            lines.last().map_or(0, |l| l.action_index)
-        ));
-        s.push_str(
-            "The bag is the surrogate of daemon/surrogate: a seeded model whose responses have \
-             the right direction, not a physics simulation; these numbers say nothing about \
-             real bags.\n\n## Events\n\n",
-        );
-        for ev in &lines {
-            s.push_str(&format!(
-                "- {}\n",
-                crate::cmd_watch::event_line(
-                    ev,
-                    (
-                        e.open_area_ratio,
-                        e.open_volume_ratio,
-                        e.elongation_tolerance
-                    )
-                )
-            ));
-        }
-        if let Some(st) = status {
-            s.push_str(&format!(
-                "\n## Control loop\n\n```\n{}\n```\n",
-                crate::cmd_status::status_json(&st)
-            ));
-        }
-        std::fs::write(&summary, s)
-            .map_err(|e| Failure::Input(format!("{}: {e}", summary.display())))?;
-        Ok(phase)
-    })();
-    let killed = procs.stop(Duration::from_secs(15));
-    drop(stack);
-    drop(procs);
-    let leftovers = leftover_shm(&domain);
-    for f in &leftovers {
-        let _ = std::fs::remove_file(f);
-    }
-    if !killed.is_empty() {
-        eprintln!("bilboctl: needed SIGKILL to stop: {}", killed.join(", "));
-    }
-    // iceoryx2 leaves each domain's 16-byte `global_mgmt` file behind after its last node
-    // (`docs/shared-memory.md`, "Cleanup, permissions, restarts"); anything else here was left by a process that had to be killed.
-    let others: Vec<_> = leftovers
-        .iter()
-        .filter(|p| !p.to_string_lossy().ends_with("global_mgmt"))
-        .collect();
-    if !others.is_empty() {
-        eprintln!(
-            "bilboctl: removed {} shared-memory file(s) a killed process left behind",
-            others.len()
-        );
-    }
+    let result = procs
+        .wait_ready(&stack, Duration::from_secs(60))
+        .and_then(|()| {
+            println!("stack ready after {:.1} s", started.elapsed().as_secs_f64());
+            run_episode(&stack, &a, &out, &config, &stop)
+        });
+    stop_stack(procs, stack, &domain);
     let phase = result?;
-    // The paper-style figures from the episode's recording.
-    let recordings: Vec<PathBuf> = std::fs::read_dir(&out)
-        .map(|rd| {
-            rd.flatten()
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-                .collect()
-        })
-        .unwrap_or_default();
-    if recordings.is_empty() {
-        eprintln!("bilboctl: no recording was written (see logs/control.log)");
-    } else {
-        match bilbo_recording::report::render(
-            &recordings,
-            &out.join("report"),
-            &bilbo_recording::report::ReportOptions::default(),
-        ) {
-            Ok(_) => println!("report in {}", out.join("report").display()),
-            Err(e) => eprintln!("bilboctl: report: {e}"),
-        }
-    }
+    render_report(&out);
     println!(
         "demo finished in {:.1} s: {} — events, summary and logs in {}",
         started.elapsed().as_secs_f64(),
@@ -270,4 +158,142 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         Some(EpisodePhase::Succeeded) => ExitCode::SUCCESS,
         _ => ExitCode::from(1),
     })
+}
+
+/// One BILBO episode on the ready stack, watched to its end: `events.jsonl` and `summary.md`
+/// in `out`. None: interrupted.
+fn run_episode(
+    stack: &Stack,
+    a: &DemoArgs,
+    out: &Path,
+    config: &bilbo_config::BilboConfig,
+    stop: &Termination,
+) -> Result<Option<EpisodePhase>, Failure> {
+    let spec = StartSpec {
+        bag: a.bag.clone(),
+        state: StateArg::Hard,
+        mode: ModeArg::Bilbo,
+        method: a.method,
+    };
+    let cmd = spec.command(1)?;
+    let reply = stack.command(|id| with_id(cmd, id), Duration::from_secs(10))?;
+    println!("{}", reply.text.as_str().unwrap_or(""));
+    if reply.status != ReplyStatus::Accepted.code() {
+        return Err(Failure::Negative(
+            reply.text.as_str().unwrap_or("rejected").to_owned(),
+        ));
+    }
+    let events_path = out.join("events.jsonl");
+    let mut events = std::fs::File::create(&events_path)
+        .map_err(|e| Failure::Input(format!("{}: {e}", events_path.display())))?;
+    let mut lines: Vec<EpisodeEvent> = Vec::new();
+    let e = &config.episode;
+    let targets = (
+        e.open_area_ratio,
+        e.open_volume_ratio,
+        e.elongation_tolerance,
+    );
+    let phase = watch(
+        stack,
+        true,
+        false,
+        targets,
+        Some(Duration::from_secs(600)),
+        |ev| {
+            let _ = writeln!(events, "{}", event_json(ev));
+            lines.push(*ev);
+        },
+        stop,
+    )?;
+    let status = stack.status().ok();
+    write_summary(out, a, phase, &lines, targets, status.as_ref())?;
+    Ok(phase)
+}
+
+/// `summary.md`: the run, every event, the control loop's status.
+fn write_summary(
+    out: &Path,
+    a: &DemoArgs,
+    phase: Option<EpisodePhase>,
+    lines: &[EpisodeEvent],
+    targets: (f64, f64, f64),
+    status: Option<&bilbo_shm_types::ControlStatus>,
+) -> Result<(), Failure> {
+    let summary = out.join("summary.md");
+    let mut s = String::new();
+    s.push_str("# bilbo demo\n\n");
+    s.push_str(&format!(
+        "- bag {} (hard state), mode bilbo, method {:?}, seed {}\n- outcome: {}\n- actions: {}\n\n",
+        a.bag,
+        a.method,
+        a.seed,
+        phase.map_or("interrupted", EpisodePhase::name),
+        lines.last().map_or(0, |l| l.action_index)
+    ));
+    s.push_str(
+        "The bag is the surrogate of daemon/surrogate: a seeded model whose responses have \
+         the right direction, not a physics simulation; these numbers say nothing about \
+         real bags.\n\n## Events\n\n",
+    );
+    for ev in lines {
+        s.push_str(&format!(
+            "- {}\n",
+            crate::cmd_watch::event_line(ev, targets)
+        ));
+    }
+    if let Some(st) = status {
+        s.push_str(&format!(
+            "\n## Control loop\n\n```\n{}\n```\n",
+            crate::cmd_status::status_json(st)
+        ));
+    }
+    std::fs::write(&summary, s).map_err(|e| Failure::Input(format!("{}: {e}", summary.display())))
+}
+
+/// Stops the stack and removes what its processes left in shared memory.
+fn stop_stack(mut procs: crate::procs::Procs, stack: Stack, domain: &str) {
+    let killed = procs.stop(Duration::from_secs(15));
+    drop(stack);
+    drop(procs);
+    let leftovers = leftover_shm(domain);
+    for f in &leftovers {
+        let _ = std::fs::remove_file(f);
+    }
+    if !killed.is_empty() {
+        eprintln!("bilboctl: needed SIGKILL to stop: {}", killed.join(", "));
+    }
+    // iceoryx2 leaves each domain's 16-byte `global_mgmt` file behind after its last node
+    // (`docs/shared-memory.md`, "Cleanup, permissions, restarts"); anything else here was left
+    // by a process that had to be killed.
+    let others = leftovers
+        .iter()
+        .filter(|p| !p.to_string_lossy().ends_with("global_mgmt"))
+        .count();
+    if others > 0 {
+        eprintln!("bilboctl: removed {others} shared-memory file(s) a killed process left behind");
+    }
+}
+
+/// The paper-style figures from the episode's recording, in `out/report`.
+fn render_report(out: &Path) {
+    let recordings: Vec<PathBuf> = std::fs::read_dir(out)
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+                .collect()
+        })
+        .unwrap_or_default();
+    if recordings.is_empty() {
+        eprintln!("bilboctl: no recording was written (see logs/control.log)");
+        return;
+    }
+    match bilbo_recording::report::render(
+        &recordings,
+        &out.join("report"),
+        &bilbo_recording::report::ReportOptions::default(),
+    ) {
+        Ok(_) => println!("report in {}", out.join("report").display()),
+        Err(e) => eprintln!("bilboctl: report: {e}"),
+    }
 }

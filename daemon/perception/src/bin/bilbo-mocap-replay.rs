@@ -25,10 +25,12 @@ use bilbo_perception::Health;
 use bilbo_process::LogThrottle;
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
-    MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
+    Heartbeat, MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
 };
 use clap::{Parser, ValueEnum};
-use iceoryx2::prelude::PortFactory;
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::prelude::{PortFactory, ipc};
 use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The file formats the replay reads.
@@ -130,25 +132,14 @@ fn run(args: &Args) -> Result<(), String> {
     let node = create_node(args.domain.as_deref())?;
     let service = open::markers(&node, &names).map_err(|e| e.to_string())?;
     let publisher = open::publisher(&service, &qos::MARKERS).map_err(|e| e.to_string())?;
-    let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Mocap)?;
-    let mut health = Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns());
-    let beat = |health: &mut Health| -> Result<(), String> {
-        match health.poll(monotonic_ns()) {
-            Some(b) => heartbeat
-                .send_copy(b)
-                .map(|_| ())
-                .map_err(|e| format!("publish heartbeat: {e:?}")),
-            None => Ok(()),
-        }
+    let mut beats = Beats {
+        heartbeat: heartbeat_publisher(&node, &names, ProcessKind::Mocap)?,
+        health: Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns()),
     };
-    let stop = |health: &mut Health| {
-        let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
-    };
-
     while service.dynamic_config().number_of_subscribers() < args.wait_subscribers {
-        beat(&mut health)?;
+        beats.beat()?;
         if !keep_running(&node, Duration::from_millis(10)) {
-            stop(&mut health);
+            beats.stop();
             return Ok(());
         }
     }
@@ -160,7 +151,6 @@ fn run(args: &Args) -> Result<(), String> {
         format,
         names.markers().as_str()
     );
-
     let limits = FrameLimits {
         max_markers: MAX_MARKERS,
         max_abs_coordinate_m: MAX_ABS_MARKER_M,
@@ -170,22 +160,10 @@ fn run(args: &Args) -> Result<(), String> {
     let start = Instant::now();
     let t0 = recording.frames.first().map_or(0.0, |f| f.time_s);
     let mut points = Vec::new();
-    'frames: for frame in &recording.frames {
+    for frame in &recording.frames {
         let due = Duration::from_secs_f64((frame.time_s - t0).max(0.0));
-        loop {
-            beat(&mut health)?;
-            let now = start.elapsed();
-            let wait = if args.fast || due <= now {
-                Duration::ZERO
-            } else {
-                (due - now).min(Duration::from_millis(10))
-            };
-            if !keep_running(&node, wait) {
-                break 'frames;
-            }
-            if args.fast || start.elapsed() >= due {
-                break;
-            }
+        if !wait_until(&node, &mut beats, start, due, args.fast)? {
+            break;
         }
         points.clear();
         points.extend(frame.visible());
@@ -209,16 +187,67 @@ fn run(args: &Args) -> Result<(), String> {
             .send_copy(msg)
             .map_err(|e| format!("publish frame {}: {e:?}", frame.frame_number))?;
         published += 1;
-        if reached > 0 {
-            delivered += 1;
-        }
-        health.input(monotonic_ns());
+        delivered += u64::from(reached > 0);
+        beats.health.input(monotonic_ns());
     }
-    stop(&mut health);
+    beats.stop();
     eprintln!(
         "bilbo-mocap-replay: done after {:.3} s; published={published} delivered={delivered} skipped={rejected} of {} frames",
         start.elapsed().as_secs_f64(),
         recording.frames.len()
     );
     Ok(())
+}
+
+/// The heartbeat and the health it reports.
+struct Beats {
+    heartbeat: Publisher<ipc::Service, Heartbeat, ()>,
+    health: Health,
+}
+
+impl Beats {
+    /// The heartbeat, when due.
+    fn beat(&mut self) -> Result<(), String> {
+        match self.health.poll(monotonic_ns()) {
+            Some(b) => self
+                .heartbeat
+                .send_copy(b)
+                .map(|_| ())
+                .map_err(|e| format!("publish heartbeat: {e:?}")),
+            None => Ok(()),
+        }
+    }
+
+    /// The last heartbeat (best effort: the process is leaving).
+    fn stop(&mut self) {
+        let _ = self
+            .heartbeat
+            .send_copy(self.health.stopping(monotonic_ns()));
+    }
+}
+
+/// Waits (beating) until `due` after `start`, or not at all when `fast`; false: the process is
+/// asked to end.
+fn wait_until(
+    node: &Node<ipc::Service>,
+    beats: &mut Beats,
+    start: Instant,
+    due: Duration,
+    fast: bool,
+) -> Result<bool, String> {
+    loop {
+        beats.beat()?;
+        let now = start.elapsed();
+        let wait = if fast || due <= now {
+            Duration::ZERO
+        } else {
+            (due - now).min(Duration::from_millis(10))
+        };
+        if !keep_running(node, wait) {
+            return Ok(false);
+        }
+        if fast || start.elapsed() >= due {
+            return Ok(true);
+        }
+    }
 }

@@ -225,16 +225,8 @@ fn run(args: &Args) -> Result<(), String> {
         args.markers,
         names.markers().as_str()
     );
-
     let mut health = Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns());
-    let mut connection: Option<Connection> = None;
-    let mut stream: Option<NatNetStream> = None;
-    let mut next_attempt_ns = 0u64;
-    let (mut connects, mut connect_failures, mut published) = (0u64, 0u64, 0u64);
-    let mut connect_log = LogThrottle::new(10_000_000_000);
-    let mut reject_log = LogThrottle::new(1_000_000_000);
-    let mut buf = vec![0u8; MIN_DATA_BUFFER];
-
+    let mut bridge = Bridge::new(server);
     while node.wait(Duration::ZERO).is_ok() {
         let now = monotonic_ns();
         if let Some(beat) = health.poll(now) {
@@ -242,60 +234,119 @@ fn run(args: &Args) -> Result<(), String> {
                 .send_copy(beat)
                 .map_err(|e| format!("publish heartbeat: {e:?}"))?;
         }
-        let Some(conn) = connection.as_mut() else {
-            if now < next_attempt_ns {
+        if bridge.connection.is_none() {
+            if now < bridge.next_attempt_ns {
                 let _ = node.wait(RECEIVE_TIMEOUT);
-                continue;
-            }
-            let attempt = connect(server, args.interface).and_then(|(info, link)| {
-                match stream.as_mut() {
-                    Some(s) => s
-                        .reconnected(info.protocol_version, info.high_res_clock_frequency)
-                        .map_err(|e| e.to_string())?,
-                    None => {
-                        stream = Some(
-                            NatNetStream::new(stream_config(args, IpAddr::V4(*server.ip()), &info))
-                                .map_err(|e| e.to_string())?,
-                        )
-                    }
-                }
-                Ok((info, link))
-            });
-            match attempt {
-                Ok((info, link)) => {
-                    connects += 1;
-                    eprintln!("bilbo-natnet: connected to {}", describe(&info));
-                    connection = Some(Connection {
-                        link,
-                        last_keepalive_ns: 0,
-                        last_from_server_ns: monotonic_ns(),
-                    });
-                }
-                Err(e) => {
-                    connect_failures += 1;
-                    next_attempt_ns = monotonic_ns() + RETRY_NS;
-                    if let Some(more) = connect_log.allow(now) {
-                        eprintln!(
-                            "bilbo-natnet: {e}; retrying every second ({more} more failures since the last report)"
-                        );
-                    }
-                }
+            } else {
+                bridge.try_connect(args, now);
             }
             continue;
-        };
-        let Some(stream) = stream.as_mut() else {
-            connection = None;
-            continue;
+        }
+        if let Some(frame) = bridge.receive(now)? {
+            publisher
+                .send_copy(frame)
+                .map_err(|e| format!("publish frame {}: {e:?}", frame.frame_number))?;
+            bridge.published += 1;
+            health.input(monotonic_ns());
+        }
+    }
+    if let Some(conn) = &bridge.connection {
+        conn.disconnect();
+    }
+    let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
+    bridge.log_summary();
+    Ok(())
+}
+
+/// The NatNet side: the connection to the server (None: to be made), the decoder of its
+/// stream, and what happened, for the summary.
+struct Bridge {
+    server: SocketAddrV4,
+    connection: Option<Connection>,
+    stream: Option<NatNetStream>,
+    next_attempt_ns: u64,
+    connects: u64,
+    connect_failures: u64,
+    published: u64,
+    connect_log: LogThrottle,
+    reject_log: LogThrottle,
+    buf: Vec<u8>,
+}
+
+impl Bridge {
+    fn new(server: SocketAddrV4) -> Bridge {
+        Bridge {
+            server,
+            connection: None,
+            stream: None,
+            next_attempt_ns: 0,
+            connects: 0,
+            connect_failures: 0,
+            published: 0,
+            connect_log: LogThrottle::new(10_000_000_000),
+            reject_log: LogThrottle::new(1_000_000_000),
+            buf: vec![0u8; MIN_DATA_BUFFER],
+        }
+    }
+
+    /// One connection attempt; a failure is retried after [`RETRY_NS`].
+    fn try_connect(&mut self, args: &Args, now: u64) {
+        let server = self.server;
+        let stream = &mut self.stream;
+        let attempt = connect(server, args.interface).and_then(|(info, link)| {
+            match stream.as_mut() {
+                Some(s) => s
+                    .reconnected(info.protocol_version, info.high_res_clock_frequency)
+                    .map_err(|e| e.to_string())?,
+                None => {
+                    *stream = Some(
+                        NatNetStream::new(stream_config(args, IpAddr::V4(*server.ip()), &info))
+                            .map_err(|e| e.to_string())?,
+                    )
+                }
+            }
+            Ok((info, link))
+        });
+        match attempt {
+            Ok((info, link)) => {
+                self.connects += 1;
+                eprintln!("bilbo-natnet: connected to {}", describe(&info));
+                self.connection = Some(Connection {
+                    link,
+                    last_keepalive_ns: 0,
+                    last_from_server_ns: monotonic_ns(),
+                });
+            }
+            Err(e) => {
+                self.connect_failures += 1;
+                self.next_attempt_ns = monotonic_ns() + RETRY_NS;
+                if let Some(more) = self.connect_log.allow(now) {
+                    eprintln!(
+                        "bilbo-natnet: {e}; retrying every second ({more} more failures since the last report)"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Keeps the connection alive and takes one datagram: the marker frame it carried, if it
+    /// was one. A dead connection is dropped (the next turn reconnects).
+    fn receive(&mut self, now: u64) -> Result<Option<MarkerFrame>, String> {
+        let server = self.server;
+        let (Some(conn), Some(stream)) = (self.connection.as_mut(), self.stream.as_mut()) else {
+            self.connection = None;
+            return Ok(None);
         };
         if let Err(e) = conn.keepalive(now) {
             eprintln!("bilbo-natnet: keep-alive to {server}: {e}; reconnecting");
-            connection = None;
-            continue;
+            self.connection = None;
+            return Ok(None);
         }
-        match conn.receive(&mut buf) {
+        let mut frame = None;
+        match conn.receive(&mut self.buf) {
             Ok((len, from)) => {
                 let recv_ns = monotonic_ns();
-                let datagram = &buf[..len.min(buf.len())];
+                let datagram = &self.buf[..len.min(self.buf.len())];
                 match stream.accept(datagram, from, recv_ns) {
                     Ok(accepted) => {
                         conn.last_from_server_ns = recv_ns;
@@ -307,18 +358,14 @@ fn run(args: &Args) -> Result<(), String> {
                                 &f.points,
                             )
                             .map_err(|e| format!("frame {}: {e}", f.frame_number))?;
-                            publisher
-                                .send_copy(msg)
-                                .map_err(|e| format!("publish frame {}: {e:?}", f.frame_number))?;
-                            published += 1;
-                            health.input(recv_ns);
+                            frame = Some(msg);
                         }
                     }
                     Err(rejection) => {
                         if from.ip() == IpAddr::V4(*server.ip()) {
                             conn.last_from_server_ns = recv_ns;
                         }
-                        if let Some(more) = reject_log.allow(recv_ns) {
+                        if let Some(more) = self.reject_log.allow(recv_ns) {
                             eprintln!(
                                 "bilbo-natnet: {rejection} ({more} more dropped since the last report)"
                             );
@@ -336,37 +383,38 @@ fn run(args: &Args) -> Result<(), String> {
                 ) => {}
             Err(e) => {
                 eprintln!("bilbo-natnet: receive: {e}; reconnecting");
-                connection = None;
-                continue;
+                self.connection = None;
+                return Ok(None);
             }
         }
         if monotonic_ns().saturating_sub(conn.last_from_server_ns) > RECONNECT_AFTER_NS {
             eprintln!("bilbo-natnet: nothing from {server} for 2 s; reconnecting");
             conn.disconnect();
-            connection = None;
+            self.connection = None;
         }
+        Ok(frame)
     }
 
-    if let Some(conn) = &connection {
-        conn.disconnect();
+    fn log_summary(&self) {
+        let c = self.stream.as_ref().map(|s| *s.counts()).unwrap_or_default();
+        eprintln!(
+            "bilbo-natnet: terminating; published={} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={} connect_failures={}",
+            self.published,
+            c.frames,
+            c.other_messages,
+            c.foreign,
+            c.undecodable,
+            c.too_many_markers,
+            c.non_finite,
+            c.absurd_coordinate,
+            c.out_of_order,
+            c.restarts,
+            c.occluded_skipped,
+            c.precision_in_4_0,
+            self.connects,
+            self.connect_failures
+        );
     }
-    let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
-    let c = stream.as_ref().map(|s| *s.counts()).unwrap_or_default();
-    eprintln!(
-        "bilbo-natnet: terminating; published={published} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={connects} connect_failures={connect_failures}",
-        c.frames,
-        c.other_messages,
-        c.foreign,
-        c.undecodable,
-        c.too_many_markers,
-        c.non_finite,
-        c.absurd_coordinate,
-        c.out_of_order,
-        c.restarts,
-        c.occluded_skipped,
-        c.precision_in_4_0
-    );
-    Ok(())
 }
 
 #[cfg(test)]

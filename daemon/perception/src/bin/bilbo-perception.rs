@@ -15,8 +15,16 @@ use std::time::Duration;
 
 use bilbo_perception::{Health, Perception, SettledOutcome};
 use bilbo_process::LogThrottle;
-use bilbo_shm_types::{ProcessKind, ServiceNames, open, qos};
+use bilbo_shm_types::{
+    BagMetricsMsg, Heartbeat, MarkerFrame, ProcessKind, ServiceNames, SettledReply,
+    SettledRequest, open, qos,
+};
 use clap::Parser;
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
 use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The perception process: marker frames in, bag metrics and settled metrics out.
@@ -48,6 +56,48 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), String> {
+    let mut perception = load_perception(args)?;
+    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let node = create_node(args.domain.as_deref())?;
+    let ports = Ports::open(&node, &names)?;
+    eprintln!(
+        "bilbo-perception: bag {} ({:?}), {} → {}; settled requests on {}",
+        perception.bag().name,
+        perception.config().mode,
+        names.markers().as_str(),
+        names.bag_metrics().as_str(),
+        names.settled().as_str()
+    );
+    let mut health = Health::new(ProcessKind::Perception, std::process::id(), monotonic_ns());
+    let mut rejections = LogThrottle::new(1_000_000_000);
+    let mut settled_answered = 0u64;
+    loop {
+        ports.take_frames(&mut perception, &mut health, &mut rejections)?;
+        settled_answered += ports.answer_settled(&perception)?;
+        if let Some(beat) = health.poll(monotonic_ns()) {
+            ports
+                .heartbeat
+                .send_copy(beat)
+                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
+        }
+        if !keep_running(&node, Duration::from_millis(1)) {
+            break;
+        }
+    }
+    // Best effort: the process is leaving either way.
+    let _ = ports.heartbeat.send_copy(health.stopping(monotonic_ns()));
+    let r = perception.rejected();
+    eprintln!(
+        "bilbo-perception: terminating; {} frames published, {} rejected ({r:?}), {} settled requests answered",
+        perception.accepted(),
+        r.total(),
+        settled_answered
+    );
+    Ok(())
+}
+
+/// Perception for the configured bag `--bag`.
+fn load_perception(args: &Args) -> Result<Perception, String> {
     let loaded = bilbo_config::load(args.config.as_deref(), &[]).map_err(|e| e.to_string())?;
     let config = loaded.config;
     bilbo_process::access::check_configured_user(&config.access.user).map_err(|e| e.to_string())?;
@@ -58,47 +108,64 @@ fn run(args: &Args) -> Result<(), String> {
             config.bag_names().join(", ")
         )
     })?;
-    let mut perception =
-        Perception::new(bag, config.perception.metrics.clone()).map_err(|e| e.to_string())?;
+    Perception::new(bag, config.perception.metrics.clone()).map_err(|e| e.to_string())
+}
 
-    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
-    let node = create_node(args.domain.as_deref())?;
-    // Publishers and the server first: once a marker source sees our subscriber, the services
-    // we offer exist.
-    let metrics_service = open::bag_metrics(&node, &names).map_err(|e| e.to_string())?;
-    let publisher =
-        open::publisher(&metrics_service, &qos::BAG_METRICS).map_err(|e| e.to_string())?;
-    let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Perception)?;
-    let settled_service = open::settled(&node, &names).map_err(|e| e.to_string())?;
-    let server = settled_service
-        .server_builder()
-        .create()
-        .map_err(|e| format!("settled server {}: {e:?}", names.settled().as_str()))?;
-    let marker_service = open::markers(&node, &names).map_err(|e| e.to_string())?;
-    let subscriber = marker_service
-        .subscriber_builder()
-        .create()
-        .map_err(|e| format!("marker subscriber: {e:?}"))?;
-    eprintln!(
-        "bilbo-perception: bag {} ({:?}), {} → {}; settled requests on {}",
-        perception.bag().name,
-        perception.config().mode,
-        names.markers().as_str(),
-        names.bag_metrics().as_str(),
-        names.settled().as_str()
-    );
+/// Perception's ports, with the services that keep them alive.
+struct Ports {
+    _metrics_service: open::PubSubService<ipc::Service, BagMetricsMsg>,
+    publisher: Publisher<ipc::Service, BagMetricsMsg, ()>,
+    heartbeat: Publisher<ipc::Service, Heartbeat, ()>,
+    _settled_service: open::SettledService<ipc::Service>,
+    server: Server<ipc::Service, SettledRequest, (), SettledReply, ()>,
+    _marker_service: open::PubSubService<ipc::Service, MarkerFrame>,
+    subscriber: Subscriber<ipc::Service, MarkerFrame, ()>,
+}
 
-    let mut health = Health::new(ProcessKind::Perception, std::process::id(), monotonic_ns());
-    let mut rejections = LogThrottle::new(1_000_000_000);
-    let mut settled_answered = 0u64;
-    loop {
-        while let Some(sample) = subscriber
+impl Ports {
+    /// Publishers and the server first: once a marker source sees our subscriber, the services
+    /// we offer exist.
+    fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Ports, String> {
+        let metrics_service = open::bag_metrics(node, names).map_err(|e| e.to_string())?;
+        let publisher =
+            open::publisher(&metrics_service, &qos::BAG_METRICS).map_err(|e| e.to_string())?;
+        let heartbeat = heartbeat_publisher(node, names, ProcessKind::Perception)?;
+        let settled_service = open::settled(node, names).map_err(|e| e.to_string())?;
+        let server = settled_service
+            .server_builder()
+            .create()
+            .map_err(|e| format!("settled server {}: {e:?}", names.settled().as_str()))?;
+        let marker_service = open::markers(node, names).map_err(|e| e.to_string())?;
+        let subscriber = marker_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("marker subscriber: {e:?}"))?;
+        Ok(Ports {
+            _metrics_service: metrics_service,
+            publisher,
+            heartbeat,
+            _settled_service: settled_service,
+            server,
+            _marker_service: marker_service,
+            subscriber,
+        })
+    }
+
+    /// Every marker frame waiting: its metrics published, a rejection logged (throttled).
+    fn take_frames(
+        &self,
+        perception: &mut Perception,
+        health: &mut Health,
+        rejections: &mut LogThrottle,
+    ) -> Result<(), String> {
+        while let Some(sample) = self
+            .subscriber
             .receive()
             .map_err(|e| format!("receive marker frame: {e:?}"))?
         {
             match perception.process(&sample) {
                 Ok(msg) => {
-                    publisher
+                    self.publisher
                         .send_copy(msg)
                         .map_err(|e| format!("publish bag metrics: {e:?}"))?;
                     health.input(monotonic_ns());
@@ -112,7 +179,14 @@ fn run(args: &Args) -> Result<(), String> {
                 }
             }
         }
-        while let Some(request) = server
+        Ok(())
+    }
+
+    /// Every settled request waiting, answered; how many.
+    fn answer_settled(&self, perception: &Perception) -> Result<u64, String> {
+        let mut answered = 0;
+        while let Some(request) = self
+            .server
             .receive()
             .map_err(|e| format!("receive settled request: {e:?}"))?
         {
@@ -128,25 +202,8 @@ fn run(args: &Args) -> Result<(), String> {
             if let Err(e) = request.send_copy(answer.reply) {
                 eprintln!("bilbo-perception: settled reply not delivered: {e:?}");
             }
-            settled_answered += 1;
+            answered += 1;
         }
-        if let Some(beat) = health.poll(monotonic_ns()) {
-            heartbeat
-                .send_copy(beat)
-                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
-        }
-        if !keep_running(&node, Duration::from_millis(1)) {
-            break;
-        }
+        Ok(answered)
     }
-    // Best effort: the process is leaving either way.
-    let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
-    let r = perception.rejected();
-    eprintln!(
-        "bilbo-perception: terminating; {} frames published, {} rejected ({r:?}), {} settled requests answered",
-        perception.accepted(),
-        r.total(),
-        settled_answered
-    );
-    Ok(())
 }

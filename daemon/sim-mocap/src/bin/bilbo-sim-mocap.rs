@@ -202,132 +202,183 @@ fn describe(offer: &Offer) -> String {
 
 fn run(args: &Args) -> Result<(), String> {
     let termination = Termination::register()?;
-    let config = args.stack.load_config()?.config;
-    let frames = config
-        .demonstration
-        .frames
-        .resolve()
-        .map_err(|e| format!("configuration demonstration.frames: {e}"))?;
-    let initial = match args.state {
-        State::Easy => InitialState::Easy,
-        State::Hard => InitialState::Hard,
-    };
-    let setup = BagSetup::new(&args.bag, initial, args.seed).map_err(|e| e.to_string())?;
-    // Checked before any port is opened; restarted on the loop's grid below.
-    FrameClock::new(args.rate_hz, 0).map_err(|e| e.to_string())?;
-    let mut sim = SimMocap::new(setup, frames, monotonic_ns()).map_err(|e| e.to_string())?;
-    let mut ports = Ports::open(args)?;
-    tracing::warn!(
-        "SIMULATED BAG — bag {} ({} state, seed {}) is a SURROGATE MODEL, NOT A PHYSICS \
-         SIMULATION: its markers and every metric computed from them say nothing about real \
-         bags. Publishing {} Hz on {}.",
-        sim.setup().bag_name(),
-        args.state.name(),
-        args.seed,
-        args.rate_hz,
-        ports.names.markers().as_str()
-    );
-
+    let mut source = Source::start(args)?;
     let clock = MonotonicClock;
-    let start_ns = monotonic_ns();
-    let mut schedule = Schedule::new(start_ns, TICK_NS).map_err(|e| e.to_string())?;
-    let mut frame_clock = FrameClock::new(args.rate_hz, start_ns).map_err(|e| e.to_string())?;
-    let mut complaints = Complaints::new();
-    let (mut sent, mut delivered, mut send_errors, mut receive_errors) = (0u64, 0u64, 0u64, 0u64);
-    let mut last_status: Option<HealthStatus> = None;
+    let mut schedule = Schedule::new(monotonic_ns(), TICK_NS).map_err(|e| e.to_string())?;
     while termination.requested().is_none() {
         let wake = wait_for_next_tick(&clock, &mut schedule);
-        if (ports.left.is_none() || ports.right.is_none()) && wake.tick % RETRY_TICKS == 0 {
-            ports.connect_arms();
+        if wake.tick % RETRY_TICKS == 0 {
+            source.ports.connect_arms();
         }
+        source.take_arm_states(monotonic_ns());
+        source.take_episode_events();
+        let now = monotonic_ns();
+        source.publish_frame_due(now);
+        source.beat(now);
+    }
+    let _ = source
+        .ports
+        .heartbeat
+        .send(HealthStatus::Stopping, monotonic_ns());
+    source.log_summary();
+    Ok(())
+}
 
-        // The arms.
-        if let (Some(l), Some(r)) = (&ports.left, &ports.right) {
-            let now = monotonic_ns();
-            let (ls, rs) = (*l.entry.get(), *r.entry.get());
-            let intake = sim.arm_states(&ls, &rs, now);
-            for (arm, offer) in [(Arm::Left, intake.left), (Arm::Right, intake.right)] {
-                if offer.is_rejection()
-                    && let Some(more) = complaints.arm[arm.index()].allow(now)
-                {
-                    tracing::warn!(
-                        "{} arm state skipped ({}); {more} more skipped since the last report, \
-                         {} in all",
-                        arm.name(),
-                        describe(&offer),
-                        sim.arm_counts(arm).rejected()
-                    );
-                }
+/// What the loop counts of its own sending and receiving, for the summary.
+#[derive(Debug, Default)]
+struct Counts {
+    sent: u64,
+    delivered: u64,
+    send_errors: u64,
+    receive_errors: u64,
+}
+
+/// The source: the simulated bag, its ports, its frame clock, and what it reports.
+struct Source {
+    sim: SimMocap,
+    ports: Ports,
+    frame_clock: FrameClock,
+    complaints: Complaints,
+    counts: Counts,
+    last_status: Option<HealthStatus>,
+    state: State,
+    seed: u64,
+}
+
+impl Source {
+    /// The bag and the ports, checked before anything is published.
+    fn start(args: &Args) -> Result<Source, String> {
+        let config = args.stack.load_config()?.config;
+        let frames = config
+            .demonstration
+            .frames
+            .resolve()
+            .map_err(|e| format!("configuration demonstration.frames: {e}"))?;
+        let initial = match args.state {
+            State::Easy => InitialState::Easy,
+            State::Hard => InitialState::Hard,
+        };
+        let setup = BagSetup::new(&args.bag, initial, args.seed).map_err(|e| e.to_string())?;
+        // Checked before any port is opened; started on the loop's grid below.
+        FrameClock::new(args.rate_hz, 0).map_err(|e| e.to_string())?;
+        let sim = SimMocap::new(setup, frames, monotonic_ns()).map_err(|e| e.to_string())?;
+        let ports = Ports::open(args)?;
+        tracing::warn!(
+            "SIMULATED BAG — bag {} ({} state, seed {}) is a SURROGATE MODEL, NOT A PHYSICS \
+             SIMULATION: its markers and every metric computed from them say nothing about real \
+             bags. Publishing {} Hz on {}.",
+            sim.setup().bag_name(),
+            args.state.name(),
+            args.seed,
+            args.rate_hz,
+            ports.names.markers().as_str()
+        );
+        Ok(Source {
+            sim,
+            ports,
+            frame_clock: FrameClock::new(args.rate_hz, monotonic_ns())
+                .map_err(|e| e.to_string())?,
+            complaints: Complaints::new(),
+            counts: Counts::default(),
+            last_status: None,
+            state: args.state,
+            seed: args.seed,
+        })
+    }
+
+    /// Both arms' newest states drive the bag.
+    fn take_arm_states(&mut self, now: u64) {
+        let (Some(l), Some(r)) = (&self.ports.left, &self.ports.right) else {
+            return;
+        };
+        let (ls, rs) = (*l.entry.get(), *r.entry.get());
+        let intake = self.sim.arm_states(&ls, &rs, now);
+        for (arm, offer) in [(Arm::Left, intake.left), (Arm::Right, intake.right)] {
+            if offer.is_rejection()
+                && let Some(more) = self.complaints.arm[arm.index()].allow(now)
+            {
+                tracing::warn!(
+                    "{} arm state skipped ({}); {more} more skipped since the last report, {} \
+                     in all",
+                    arm.name(),
+                    describe(&offer),
+                    self.sim.arm_counts(arm).rejected()
+                );
             }
         }
+    }
 
-        // Episode starts.
+    /// Episode starts: a fresh bag each.
+    fn take_episode_events(&mut self) {
         loop {
-            match ports.events.receive() {
-                Ok(Some(sample)) => match sim.episode_event(&sample) {
-                    EventOutcome::Reset { episode_id, seed } => tracing::info!(
-                        "episode {episode_id} started: a fresh bag {} ({} state, seed {seed}) — \
-                         simulated, a surrogate",
-                        sim.setup().bag_name(),
-                        args.state.name()
-                    ),
-                    EventOutcome::Ignored => {}
-                    EventOutcome::Invalid(e) => {
-                        if let Some(more) = complaints.event.allow(monotonic_ns()) {
-                            tracing::warn!(
-                                "episode event skipped: {e} ({more} more since the last report)"
-                            );
-                        }
-                    }
-                    EventOutcome::ResetFailed(e) => {
-                        tracing::error!("episode started but the bag was kept: {e}");
-                    }
-                },
-                Ok(None) => break,
+            let sample = match self.ports.events.receive() {
+                Ok(Some(sample)) => sample,
+                Ok(None) => return,
                 Err(e) => {
-                    receive_errors += 1;
-                    if let Some(more) = complaints.event.allow(monotonic_ns()) {
+                    self.counts.receive_errors += 1;
+                    if let Some(more) = self.complaints.event.allow(monotonic_ns()) {
                         tracing::warn!("episode events: {e:?} ({more} more since the last report)");
                     }
-                    break;
+                    return;
                 }
-            }
-        }
-
-        // The frame due now.
-        let now = monotonic_ns();
-        if let Some(capture_ns) = frame_clock.due(now) {
-            match sim.frame(capture_ns) {
-                FrameOutcome::Frame(frame) => match ports.markers.send_copy(*frame) {
-                    Ok(reached) => {
-                        sent += 1;
-                        delivered += u64::from(reached > 0);
-                    }
-                    Err(e) => {
-                        send_errors += 1;
-                        if let Some(more) = complaints.send.allow(now) {
-                            tracing::warn!(
-                                "marker frame not sent: {e:?} ({more} more since the last report)"
-                            );
-                        }
-                    }
-                },
-                FrameOutcome::Empty => {}
-                FrameOutcome::Rejected(e) => {
-                    if let Some(more) = complaints.frame.allow(now) {
-                        tracing::error!(
-                            "marker frame not sent: {e} ({more} more since the last report)"
+            };
+            match self.sim.episode_event(&sample) {
+                EventOutcome::Reset { episode_id, seed } => tracing::info!(
+                    "episode {episode_id} started: a fresh bag {} ({} state, seed {seed}) — \
+                     simulated, a surrogate",
+                    self.sim.setup().bag_name(),
+                    self.state.name()
+                ),
+                EventOutcome::Ignored => {}
+                EventOutcome::Invalid(e) => {
+                    if let Some(more) = self.complaints.event.allow(monotonic_ns()) {
+                        tracing::warn!(
+                            "episode event skipped: {e} ({more} more since the last report)"
                         );
                     }
                 }
+                EventOutcome::ResetFailed(e) => {
+                    tracing::error!("episode started but the bag was kept: {e}");
+                }
             }
         }
+    }
 
-        // The heartbeat.
-        let status = sim.health(now);
-        if last_status != Some(status) {
+    /// The frame due at `now`, if one is.
+    fn publish_frame_due(&mut self, now: u64) {
+        let Some(capture_ns) = self.frame_clock.due(now) else {
+            return;
+        };
+        match self.sim.frame(capture_ns) {
+            FrameOutcome::Frame(frame) => match self.ports.markers.send_copy(*frame) {
+                Ok(reached) => {
+                    self.counts.sent += 1;
+                    self.counts.delivered += u64::from(reached > 0);
+                }
+                Err(e) => {
+                    self.counts.send_errors += 1;
+                    if let Some(more) = self.complaints.send.allow(now) {
+                        tracing::warn!(
+                            "marker frame not sent: {e:?} ({more} more since the last report)"
+                        );
+                    }
+                }
+            },
+            FrameOutcome::Empty => {}
+            FrameOutcome::Rejected(e) => {
+                if let Some(more) = self.complaints.frame.allow(now) {
+                    tracing::error!("marker frame not sent: {e} ({more} more since the last report)");
+                }
+            }
+        }
+    }
+
+    /// The heartbeat, and a line when the health changes.
+    fn beat(&mut self, now: u64) {
+        let status = self.sim.health(now);
+        if self.last_status != Some(status) {
             let age = |arm| {
-                sim.arm(arm).age_ns(now).map_or("no state".to_owned(), |a| {
+                self.sim.arm(arm).age_ns(now).map_or("no state".to_owned(), |a| {
                     format!("{:.0} ms", a as f64 * 1e-6)
                 })
             };
@@ -341,37 +392,44 @@ fn run(args: &Args) -> Result<(), String> {
                 ),
                 _ => {}
             }
-            last_status = Some(status);
+            self.last_status = Some(status);
         }
-        if let Err(e) = ports.heartbeat.tick(status, now) {
+        if let Err(e) = self.ports.heartbeat.tick(status, now) {
             tracing::warn!("{e}");
         }
     }
 
-    let _ = ports.heartbeat.send(HealthStatus::Stopping, monotonic_ns());
-    let c = sim.counts();
-    let (l, r) = (sim.arm_counts(Arm::Left), sim.arm_counts(Arm::Right));
-    let bag = sim.bag_state();
-    tracing::info!(
-        "stopping: {sent} frames sent ({delivered} reached a subscriber, {send_errors} send \
-         errors, {} rejected, {} skipped by a late loop); arm states taken left {} right {}, \
-         skipped left {} right {}, arm restarts left {} right {}; {} gripper observations; {} \
-         bag resets, {} invalid events, {receive_errors} receive errors; the simulated bag of \
-         episode {} ended after {} fling(s) at openness {:.2}",
-        c.frames_rejected,
-        frame_clock.skipped(),
-        l.accepted,
-        r.accepted,
-        l.rejected(),
-        r.rejected(),
-        l.restarts,
-        r.restarts,
-        c.observations,
-        c.resets,
-        c.events_invalid,
-        sim.episode_id(),
-        bag.flings,
-        bag.openness
-    );
-    Ok(())
+    fn log_summary(&self) {
+        let sim = &self.sim;
+        let k = &self.counts;
+        let c = sim.counts();
+        let (l, r) = (sim.arm_counts(Arm::Left), sim.arm_counts(Arm::Right));
+        let bag = sim.bag_state();
+        tracing::info!(
+            "stopping: {} frames sent ({} reached a subscriber, {} send errors, {} rejected, {} \
+             skipped by a late loop); arm states taken left {} right {}, skipped left {} right \
+             {}, arm restarts left {} right {}; {} gripper observations; {} bag resets, {} \
+             invalid events, {} receive errors; the simulated bag of episode {} (seed {}) ended \
+             after {} fling(s) at openness {:.2}",
+            k.sent,
+            k.delivered,
+            k.send_errors,
+            c.frames_rejected,
+            self.frame_clock.skipped(),
+            l.accepted,
+            r.accepted,
+            l.rejected(),
+            r.rejected(),
+            l.restarts,
+            r.restarts,
+            c.observations,
+            c.resets,
+            c.events_invalid,
+            k.receive_errors,
+            sim.episode_id(),
+            self.seed,
+            bag.flings,
+            bag.openness
+        );
+    }
 }
