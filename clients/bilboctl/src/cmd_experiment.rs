@@ -61,6 +61,35 @@ pub struct ExperimentArgs {
     config: ConfigArgs,
 }
 
+/// The planner service on `--demo` (or the synthetic fling).
+fn planner_for(
+    args: &ExperimentArgs,
+    config: &bilbo_config::BilboConfig,
+    started: Instant,
+) -> Result<PlannerService, Failure> {
+    let source = match &args.demo {
+        Some(path) => DemoSource::Motive(path.clone()),
+        None => DemoSource::Synthetic,
+    };
+    let demos = load_demonstration(&source, config, started)
+        .map_err(|e| Failure::Input(format!("{source}: {e}")))?;
+    PlannerService::new(config.clone(), demos, Settings::default())
+        .map_err(|e| Failure::Input(format!("planner: {e}")))
+}
+
+/// Each method's fling: its duration and planning time, or why it cannot be planned.
+fn report_flings(flings: &[bilbo_experiment::FlingPlan]) {
+    for f in flings {
+        match (&f.error, f.duration_s, f.planning_ms) {
+            (None, Some(d), Some(ms)) => {
+                eprintln!("  {} fling: {d:.3} s, planned in {ms:.0} ms", f.method)
+            }
+            (Some(e), _, _) => eprintln!("  {} fling cannot be planned: {e}", f.method),
+            _ => {}
+        }
+    }
+}
+
 pub fn run(args: ExperimentArgs) -> Result<ExitCode, Failure> {
     let loaded = bilbo_config::load(args.config.config.as_deref(), &args.config.set)?;
     let config = loaded.config;
@@ -79,16 +108,8 @@ pub fn run(args: ExperimentArgs) -> Result<ExitCode, Failure> {
     let out = args.out.clone().unwrap_or_else(|| {
         Path::new("bilbo-runs").join(format!("experiment-{}", crate::cmd_demo::timestamp()))
     });
-
     let started = Instant::now();
-    let source = match &args.demo {
-        Some(path) => DemoSource::Motive(path.clone()),
-        None => DemoSource::Synthetic,
-    };
-    let demos = load_demonstration(&source, &config, started)
-        .map_err(|e| Failure::Input(format!("{source}: {e}")))?;
-    let mut planner = PlannerService::new(config.clone(), demos, Settings::default())
-        .map_err(|e| Failure::Input(format!("planner: {e}")))?;
+    let mut planner = planner_for(&args, &config, started)?;
     eprintln!(
         "bilboctl experiment: {} conditions × {} repeats on the surrogate bag (simulated, not a \
          physics simulation), seed {}",
@@ -97,15 +118,7 @@ pub fn run(args: ExperimentArgs) -> Result<ExitCode, Failure> {
         args.seed
     );
     let flings = bilbo_experiment::plan_flings(&mut planner, &cells);
-    for f in &flings {
-        match (&f.error, f.duration_s, f.planning_ms) {
-            (None, Some(d), Some(ms)) => {
-                eprintln!("  {} fling: {d:.3} s, planned in {ms:.0} ms", f.method)
-            }
-            (Some(e), _, _) => eprintln!("  {} fling cannot be planned: {e}", f.method),
-            _ => {}
-        }
-    }
+    report_flings(&flings);
     let total = cells.len() * args.repeats as usize;
     let done = AtomicUsize::new(0);
     let progress = |r: &bilbo_experiment::EpisodeResult| {

@@ -148,8 +148,15 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
     }
 
     fn work(&mut self, wake: &Wake) {
+        let fresh_state = self.read_state(wake);
+        self.take_command(wake);
+        self.stream_due(wake, fresh_state);
+        self.publish_commanded();
+    }
+
+    /// 1. The arm's state: the newest, if it is new and valid.
+    fn read_state(&mut self, wake: &Wake) -> Option<ArmState> {
         let mine = self.mine();
-        // 1. The arm's state.
         let state = self.input.read();
         let mut fresh_state = None;
         if state.validate_for(self.arm).is_ok() {
@@ -162,8 +169,12 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         } else {
             mine.bad_states.fetch_add(1, Ordering::Relaxed);
         }
+        fresh_state
+    }
 
-        // 2. A command from the supervisor.
+    /// 2. A command from the supervisor.
+    fn take_command(&mut self, wake: &Wake) {
+        let mine = self.mine();
         if let Some(RtCommand::Begin {
             plan_id,
             plan,
@@ -199,7 +210,11 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                 }
             }
         }
+    }
 
+    /// 3. The setpoints due, and a record of each.
+    fn stream_due(&mut self, wake: &Wake, fresh_state: Option<ArmState>) {
+        let mine = self.mine();
         // 3. The setpoints due: as many as the robot consumed since, so that its clock sets
         //    the pace ([`Pacer`]); on the grid while it reports no consumption, with the
         //    periods this thread lost made up. Each is made in order through the same FCI
@@ -252,7 +267,6 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                 }
             }
         }
-        self.publish_commanded();
     }
 
     /// One tick of the streamer at `tick`: the setpoint (written to the arm), events, progress.

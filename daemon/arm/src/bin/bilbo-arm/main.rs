@@ -520,36 +520,53 @@ impl<'a> ArmProcess<'a> {
                 self.recover_for_new_stream(driver, &state)?;
             }
             seq += 1;
-            let now = monotonic_ns();
-            let mut out = wire::arm_state(&state, self.arm, self.model, self.backend, seq, now);
-            // In the current stream's numbering (0: none of it consumed yet): the daemon paces
-            // its writes by it.
-            out.last_setpoint_seq = intake.stream_seq(out.last_setpoint_seq);
-            self.state_out.update_with_copy(out);
-            if state.errors.any() && !faulted {
-                faulted = true;
-                tracing::error!(
-                    "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, intake \
-                     {:?}",
-                    self.arm.name(),
-                    state.errors.names().collect::<Vec<_>>().join(", "),
-                    state
-                        .fault
-                        .as_ref()
-                        .and_then(|f| f.violation.as_ref())
-                        .map(|v| v.to_string()),
-                    self.jitter.stats(),
-                    self.jitter.fill(),
-                    intake.counters()
-                );
-            }
-            faulted &= state.errors.any();
-            health
-                .state
-                .store(if state.errors.any() { 2 } else { 1 }, Ordering::Relaxed);
-            health.ticks.fetch_add(1, Ordering::Relaxed);
+            self.publish_state(&state, seq, &intake, health, &mut faulted);
             self.command(driver, tick, state.mode, &intake, &mut recovery)?;
         }
+        self.finish(&intake)
+    }
+
+    /// The arm's state to the daemon (in the current stream's numbering), a line when it
+    /// faults, and the health the heartbeat reports.
+    fn publish_state(
+        &mut self,
+        state: &bilbo_arm::ArmState,
+        seq: u64,
+        intake: &SetpointIntake,
+        health: &Health,
+        faulted: &mut bool,
+    ) {
+        let now = monotonic_ns();
+        let mut out = wire::arm_state(state, self.arm, self.model, self.backend, seq, now);
+        // In the current stream's numbering (0: none of it consumed yet): the daemon paces
+        // its writes by it.
+        out.last_setpoint_seq = intake.stream_seq(out.last_setpoint_seq);
+        self.state_out.update_with_copy(out);
+        if state.errors.any() && !*faulted {
+            *faulted = true;
+            tracing::error!(
+                "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, intake {:?}",
+                self.arm.name(),
+                state.errors.names().collect::<Vec<_>>().join(", "),
+                state
+                    .fault
+                    .as_ref()
+                    .and_then(|f| f.violation.as_ref())
+                    .map(|v| v.to_string()),
+                self.jitter.stats(),
+                self.jitter.fill(),
+                intake.counters()
+            );
+        }
+        *faulted &= state.errors.any();
+        health
+            .state
+            .store(if state.errors.any() { 2 } else { 1 }, Ordering::Relaxed);
+        health.ticks.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// The last line and the `--record` / `--record-commanded` files.
+    fn finish(&self, intake: &SetpointIntake) -> Result<(), String> {
         tracing::info!(
             "{} arm: terminating (intake {:?}; jitter buffer {:?})",
             self.arm.name(),
