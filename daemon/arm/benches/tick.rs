@@ -4,7 +4,7 @@
 //!
 //! Run: `CARGO_TARGET_DIR=/work/target-bilbo-arm cargo bench -p bilbo-arm`
 
-use bilbo_arm::{JitterBuffer, Setpoint, SimConfig, SimulatedArm};
+use bilbo_arm::{JitterBuffer, DriverSetpoint, SimConfig, SimulatedArm};
 use bilbo_config::RobotModel;
 use bilbo_trajectory::{DT, Joints};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
@@ -39,7 +39,7 @@ fn bench(c: &mut Criterion) {
         {
             let (mut arm, mut buf) = (arm.clone(), buf.clone());
             for (k, q) in traj.iter().enumerate() {
-                buf.push(Setpoint::hold(k as u64, 0, *q));
+                buf.push(DriverSetpoint::hold(k as u64, 0, *q));
                 let s = arm.step(k as u64, buf.pop_for_tick(k as u64).as_ref());
                 assert!(s.fault.is_none(), "{model}: {:?}", s.fault);
             }
@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
                 |(mut arm, mut buf)| {
                     for (k, q) in traj.iter().enumerate() {
                         let t = k as u64;
-                        buf.push(Setpoint::hold(t, 0, *q));
+                        buf.push(DriverSetpoint::hold(t, 0, *q));
                         let due = buf.pop_for_tick(t);
                         black_box(arm.step(t, due.as_ref()));
                     }

@@ -16,7 +16,7 @@ use bilbo_config::JointLimits;
 use bilbo_trajectory::Joints;
 
 use crate::error::ArmError;
-use crate::setpoint::Setpoint;
+use crate::setpoint::DriverSetpoint;
 use crate::sim::{SimConfig, SimulatedArm};
 use crate::state::ArmState;
 
@@ -30,7 +30,7 @@ pub trait ArmDriver {
 
     /// This cycle's command: the setpoint due now, or `None` if none arrived. The first new
     /// setpoint while idle starts a motion and must equal the reported `q_d`.
-    fn command(&mut self, setpoint: Option<&Setpoint>) -> Result<(), ArmError>;
+    fn command(&mut self, setpoint: Option<&DriverSetpoint>) -> Result<(), ArmError>;
 
     /// Ends the running motion; its last command must be at rest.
     fn finish_motion(&mut self) -> Result<(), ArmError>;
@@ -118,7 +118,7 @@ impl ArmDriver for SimDriver<'_> {
         Ok(self.state.clone())
     }
 
-    fn command(&mut self, setpoint: Option<&Setpoint>) -> Result<(), ArmError> {
+    fn command(&mut self, setpoint: Option<&DriverSetpoint>) -> Result<(), ArmError> {
         check_cycle(self.open, self.commanded)?;
         self.state = self.arm.step(self.tick, setpoint);
         self.commanded = true;

@@ -41,7 +41,7 @@ use crate::error::ArmError;
 use crate::franka_convert::{
     ReportedVelocityLimits, arm_error, arm_state, fault_from_control_exception, fci_version_for,
 };
-use crate::setpoint::{SeqGate, Setpoint};
+use crate::setpoint::{SeqGate, DriverSetpoint};
 use crate::state::{ArmMode, ArmState, ErrorFlags, Fault};
 
 /// FCI's command port (libfranka's `kCommandPort`).
@@ -314,7 +314,7 @@ impl ArmDriver for FrankaArm<'_> {
         Ok(s)
     }
 
-    fn command(&mut self, setpoint: Option<&Setpoint>) -> Result<(), ArmError> {
+    fn command(&mut self, setpoint: Option<&DriverSetpoint>) -> Result<(), ArmError> {
         check_cycle(self.open, self.commanded)?;
         self.commanded = true;
         if self.fault.is_some() {

@@ -26,7 +26,7 @@
 use bilbo_shm_types::JointSetpoint;
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
 
-use crate::setpoint::Setpoint;
+use crate::setpoint::DriverSetpoint;
 use crate::wire;
 
 /// How the intake judges its stream.
@@ -71,7 +71,7 @@ pub struct HandedOn<'a> {
     /// As received (or rebuilt), in the writer's numbering: for a record.
     pub received: &'a JointSetpoint,
     /// For the driver, with the rebased `seq`.
-    pub for_driver: Setpoint,
+    pub for_driver: DriverSetpoint,
     /// The first of a new stream: whatever the jitter buffer holds of the old one is void.
     pub starts_stream: bool,
 }

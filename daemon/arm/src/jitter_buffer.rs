@@ -13,7 +13,7 @@
 //! shows it; [`JitterBuffer::reset`] re-anchors at a stream boundary.
 
 use crate::error::ArmError;
-use crate::setpoint::Setpoint;
+use crate::setpoint::DriverSetpoint;
 
 /// What [`JitterBuffer::push`] did with a setpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,7 +62,7 @@ struct Anchor {
 #[derive(Debug, Clone)]
 pub struct JitterBuffer {
     /// Slot `seq % capacity` holds setpoint `seq` while it waits.
-    slots: Box<[Option<Setpoint>]>,
+    slots: Box<[Option<DriverSetpoint>]>,
     depth: u64,
     anchor: Option<Anchor>,
     /// The next `seq` to hand out (everything below it is consumed or skipped).
@@ -119,7 +119,7 @@ impl JitterBuffer {
     }
 
     /// Offers a setpoint.
-    pub fn push(&mut self, sp: Setpoint) -> PushOutcome {
+    pub fn push(&mut self, sp: DriverSetpoint) -> PushOutcome {
         let outcome = self.classify(sp.seq);
         match outcome {
             PushOutcome::Accepted => {
@@ -195,7 +195,7 @@ impl JitterBuffer {
     /// The setpoint due at the arm's `tick`, if it arrived. Ticks must not go backwards; a
     /// repeated tick gets nothing. Before a stream starts, nothing is due; the first call that
     /// finds a setpoint waiting pins it to `tick + depth`.
-    pub fn pop_for_tick(&mut self, tick: u64) -> Option<Setpoint> {
+    pub fn pop_for_tick(&mut self, tick: u64) -> Option<DriverSetpoint> {
         let anchor = match self.anchor {
             Some(a) => a,
             None => {
@@ -263,10 +263,10 @@ impl JitterBuffer {
 mod tests {
     use super::*;
 
-    fn sp(seq: u64) -> Setpoint {
+    fn sp(seq: u64) -> DriverSetpoint {
         let mut q = [0.0; 7];
         q[0] = seq as f64;
-        Setpoint::hold(seq, seq * 1_000_000, q)
+        DriverSetpoint::hold(seq, seq * 1_000_000, q)
     }
 
     #[test]

@@ -1,15 +1,18 @@
-//! One 1 kHz setpoint as the control daemon streams it to an arm.
+//! One 1 kHz setpoint as the arm process hands it to its driver: the sample of the wire's
+//! `JointSetpoint` (which carries a history besides) that a robot cycle commands. One setpoint
+//! type per layer: `CheckedSetpoint` in the control's streamer, `JointSetpoint` on the wire,
+//! `DriverSetpoint` here.
 
 use bilbo_trajectory::Joints;
 
 /// One commanded sample of a joint trajectory.
 ///
 /// Only `q` is commanded: FCI's joint-position motion generator takes positions and derives
-/// velocity, acceleration and jerk itself by backward differences (`docs/fci.md`, "The controller's check"). `dq` and
-/// `t_ns` travel with the sample so the arm process can record it and watch the setpoint's age;
+/// velocity, acceleration and jerk itself by backward differences (`docs/fci.md`, "The
+/// controller's check"). `dq` and `t_ns` travel with the sample so the arm process can record it and watch the setpoint's age;
 /// the drivers do not use them.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Setpoint {
+pub struct DriverSetpoint {
     /// Sequence number, one per control tick; a repeated `seq` is not a new setpoint
     /// (`docs/shared-memory.md`, "Setpoints").
     pub seq: u64,
@@ -21,10 +24,10 @@ pub struct Setpoint {
     pub dq: Joints,
 }
 
-impl Setpoint {
+impl DriverSetpoint {
     /// A setpoint that holds `q` (zero velocity).
-    pub fn hold(seq: u64, t_ns: u64, q: Joints) -> Setpoint {
-        Setpoint {
+    pub fn hold(seq: u64, t_ns: u64, q: Joints) -> DriverSetpoint {
+        DriverSetpoint {
             seq,
             t_ns,
             q,
@@ -54,7 +57,7 @@ impl SeqGate {
 
     /// `Some(setpoint)` when it is newer than everything consumed so far (and marks it
     /// consumed), `None` when it is a repeat or older.
-    pub fn admit<'s>(&mut self, setpoint: Option<&'s Setpoint>) -> Option<&'s Setpoint> {
+    pub fn admit<'s>(&mut self, setpoint: Option<&'s DriverSetpoint>) -> Option<&'s DriverSetpoint> {
         let sp = setpoint?;
         match self.last {
             Some(last) if sp.seq <= last => None,
@@ -73,8 +76,8 @@ mod tests {
     #[test]
     fn gate_admits_only_newer_seqs() {
         let mut g = SeqGate::new();
-        let a = Setpoint::hold(5, 0, [0.0; 7]);
-        let b = Setpoint::hold(6, 0, [0.0; 7]);
+        let a = DriverSetpoint::hold(5, 0, [0.0; 7]);
+        let b = DriverSetpoint::hold(6, 0, [0.0; 7]);
         assert!(g.admit(Some(&a)).is_some());
         assert!(g.admit(Some(&a)).is_none(), "repeat");
         assert!(g.admit(None).is_none());

@@ -22,7 +22,7 @@ use bilbo_config::{JOINTS, JointLimits};
 use bilbo_trajectory::{DT, FciChecker, Joints, Quantity, RestTolerance, Violation};
 
 use crate::error::ArmError;
-use crate::setpoint::{SeqGate, Setpoint};
+use crate::setpoint::{SeqGate, DriverSetpoint};
 use crate::state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};
 use crate::tracking::Tracker;
 
@@ -190,7 +190,7 @@ impl<'a> SimulatedArm<'a> {
 
     /// Simulates the arm's `tick` with the setpoint that arrived for it (`None`: none did) and
     /// returns the state at the end of it.
-    pub fn step(&mut self, tick: u64, setpoint: Option<&Setpoint>) -> ArmState {
+    pub fn step(&mut self, tick: u64, setpoint: Option<&DriverSetpoint>) -> ArmState {
         let mut skipped = match self.last_tick {
             None => 0,
             Some(last) if tick > last => tick - last - 1,
@@ -276,7 +276,7 @@ impl<'a> SimulatedArm<'a> {
     }
 
     /// One tick: the plant follows the previous command, then the new command is taken.
-    fn cycle(&mut self, tick: u64, setpoint: Option<&Setpoint>) {
+    fn cycle(&mut self, tick: u64, setpoint: Option<&DriverSetpoint>) {
         self.stats.ticks += 1;
         let (v, _) = self.checker.last_derivatives();
         let (q_ref, v_ref) = (*self.checker.last_position(), *v);
@@ -331,7 +331,7 @@ impl<'a> SimulatedArm<'a> {
     }
 
     /// A new setpoint, or `None` for none or a repeated `seq`.
-    fn admit(&mut self, setpoint: Option<&Setpoint>) -> Option<Setpoint> {
+    fn admit(&mut self, setpoint: Option<&DriverSetpoint>) -> Option<DriverSetpoint> {
         let fresh = self.gate.admit(setpoint).copied();
         if setpoint.is_some() && fresh.is_none() {
             self.stats.repeated_setpoints += 1;

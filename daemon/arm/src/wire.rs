@@ -2,7 +2,7 @@
 
 use bilbo_shm_types as wire;
 
-use crate::setpoint::Setpoint;
+use crate::setpoint::DriverSetpoint;
 use crate::state::{ArmMode, ArmState};
 
 /// The driver's state as the wire's [`wire::ArmState`], sequence `seq`, measured at `t_ns`.
@@ -37,8 +37,8 @@ pub fn arm_state(
 }
 
 /// A validated wire setpoint as the driver's.
-pub fn setpoint(sp: &wire::JointSetpoint) -> Setpoint {
-    Setpoint {
+pub fn setpoint(sp: &wire::JointSetpoint) -> DriverSetpoint {
+    DriverSetpoint {
         seq: sp.seq,
         t_ns: sp.t_ns,
         q: sp.q,

@@ -1,7 +1,7 @@
 //! Trajectories and a streaming harness shared by the integration tests.
 #![allow(dead_code)]
 
-use bilbo_arm::{ArmState, JitterBuffer, Setpoint, SimulatedArm};
+use bilbo_arm::{ArmState, JitterBuffer, DriverSetpoint, SimulatedArm};
 use bilbo_trajectory::{DT, Joints};
 
 /// A rest pose well inside both the FER's and the FR3's limits.
@@ -29,8 +29,8 @@ pub fn with_hold(mut traj: Vec<Joints>, n: usize) -> Vec<Joints> {
 }
 
 /// Setpoint `seq` for sample `q`.
-pub fn sp(seq: u64, q: Joints) -> Setpoint {
-    Setpoint {
+pub fn sp(seq: u64, q: Joints) -> DriverSetpoint {
+    DriverSetpoint {
         seq,
         t_ns: seq * 1_000_000,
         q,
