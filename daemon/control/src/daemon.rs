@@ -414,7 +414,11 @@ impl Daemon {
             let mut more = Vec::new();
             for request in requests {
                 match request {
-                    RunnerRequest::Fault(msg) => self.fault(&msg, now),
+                    RunnerRequest::FaultAndAbort(msg) => {
+                        self.fault(&msg, now);
+                        let mut io = episode_io(&self.options, &self.arms, &mut self.ports);
+                        more.extend(self.runner.abort(&msg, now, &mut io));
+                    }
                     RunnerRequest::Watching(on) => self.watch_episode_peers(on),
                     RunnerRequest::StartMotion {
                         request_id,

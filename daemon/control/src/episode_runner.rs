@@ -70,8 +70,9 @@ pub enum RunnerRequest {
         /// Its samples.
         samples: u32,
     },
-    /// A peer sent something unusable: a fault.
-    Fault(String),
+    /// A peer sent something unusable: a fault, then the episode's abort with it
+    /// ([`EpisodeRunner::abort`]).
+    FaultAndAbort(String),
     /// An episode started (`true`) or ended: the supervisor watches the planner and
     /// perception while one runs.
     Watching(bool),
@@ -516,12 +517,12 @@ impl EpisodeRunner {
             Ok(Some(r)) => *r.payload(),
             Err(e) => {
                 self.plan_pending = None;
-                return self.peer_fault(format!("planner reply: {e:?}"), now, io, out);
+                return self.peer_fault(format!("planner reply: {e:?}"), out);
             }
         };
         if let Err(e) = reply.validate() {
             self.plan_pending = None;
-            return self.peer_fault(format!("invalid planner reply: {e}"), now, io, out);
+            return self.peer_fault(format!("invalid planner reply: {e}"), out);
         }
         if reply.request_id != request_id {
             return;
@@ -539,16 +540,11 @@ impl EpisodeRunner {
         }
     }
 
-    /// A peer's answer cannot be used: a fault, and the episode is aborted with it.
-    fn peer_fault(
-        &mut self,
-        msg: String,
-        now: u64,
-        io: &mut EpisodeIo<'_>,
-        out: &mut Vec<RunnerRequest>,
-    ) {
-        out.push(RunnerRequest::Fault(msg.clone()));
-        self.feed(now, EngineEvent::Abort { reason: msg }, io, out);
+    /// A peer's answer cannot be used: a fault, and the episode is aborted with it — by the
+    /// daemon, after it has published and recorded the fault, so the fault is in the episode's
+    /// recording before its outcome.
+    fn peer_fault(&mut self, msg: String, out: &mut Vec<RunnerRequest>) {
+        out.push(RunnerRequest::FaultAndAbort(msg));
     }
 
     /// Feeds the engine and carries out what it answers.
