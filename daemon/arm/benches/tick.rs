@@ -4,7 +4,7 @@
 //!
 //! Run: `CARGO_TARGET_DIR=/work/target-bilbo-arm cargo bench -p bilbo-arm`
 
-use bilbo_arm::{JitterBuffer, DriverSetpoint, SimConfig, SimulatedArm};
+use bilbo_arm::{DriverSetpoint, JitterBuffer, SimConfig, SimulatedArm};
 use bilbo_config::RobotModel;
 use bilbo_trajectory::{DT, Joints};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};

@@ -41,7 +41,7 @@ use crate::error::ArmError;
 use crate::franka_convert::{
     ReportedVelocityLimits, arm_error, arm_state, fault_from_control_exception, fci_version_for,
 };
-use crate::setpoint::{SeqGate, DriverSetpoint};
+use crate::setpoint::{DriverSetpoint, SeqGate};
 use crate::state::{ArmMode, ArmState, ErrorFlags, Fault};
 
 /// FCI's command port (libfranka's `kCommandPort`).

@@ -38,6 +38,6 @@ pub use franka_convert::ReportedVelocityLimits;
 pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};
 pub use jitter_buffer::{JitterBuffer, JitterStats, PushOutcome};
 pub use recovery::StreamRecovery;
-pub use setpoint::{SeqGate, DriverSetpoint};
+pub use setpoint::{DriverSetpoint, SeqGate};
 pub use sim::{SimConfig, SimStats, SimulatedArm};
 pub use state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};

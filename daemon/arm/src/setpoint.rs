@@ -57,7 +57,10 @@ impl SeqGate {
 
     /// `Some(setpoint)` when it is newer than everything consumed so far (and marks it
     /// consumed), `None` when it is a repeat or older.
-    pub fn admit<'s>(&mut self, setpoint: Option<&'s DriverSetpoint>) -> Option<&'s DriverSetpoint> {
+    pub fn admit<'s>(
+        &mut self,
+        setpoint: Option<&'s DriverSetpoint>,
+    ) -> Option<&'s DriverSetpoint> {
         let sp = setpoint?;
         match self.last {
             Some(last) if sp.seq <= last => None,

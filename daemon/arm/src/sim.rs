@@ -22,7 +22,7 @@ use bilbo_config::{JOINTS, JointLimits};
 use bilbo_trajectory::{DT, FciChecker, Joints, Quantity, RestTolerance, Violation};
 
 use crate::error::ArmError;
-use crate::setpoint::{SeqGate, DriverSetpoint};
+use crate::setpoint::{DriverSetpoint, SeqGate};
 use crate::state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};
 use crate::tracking::Tracker;
 

@@ -1,7 +1,7 @@
 //! Trajectories and a streaming harness shared by the integration tests.
 #![allow(dead_code)]
 
-use bilbo_arm::{ArmState, JitterBuffer, DriverSetpoint, SimulatedArm};
+use bilbo_arm::{ArmState, DriverSetpoint, JitterBuffer, SimulatedArm};
 use bilbo_trajectory::{DT, Joints};
 
 /// A rest pose well inside both the FER's and the FR3's limits.

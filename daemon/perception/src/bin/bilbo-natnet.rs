@@ -396,7 +396,11 @@ impl Bridge {
     }
 
     fn log_summary(&self) {
-        let c = self.stream.as_ref().map(|s| *s.counts()).unwrap_or_default();
+        let c = self
+            .stream
+            .as_ref()
+            .map(|s| *s.counts())
+            .unwrap_or_default();
         eprintln!(
             "bilbo-natnet: terminating; published={} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={} connect_failures={}",
             self.published,

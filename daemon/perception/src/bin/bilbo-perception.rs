@@ -16,8 +16,8 @@ use std::time::Duration;
 use bilbo_perception::{Health, Perception, SettledOutcome};
 use bilbo_process::LogThrottle;
 use bilbo_shm_types::{
-    BagMetricsMsg, Heartbeat, MarkerFrame, ProcessKind, ServiceNames, SettledReply,
-    SettledRequest, open, qos,
+    BagMetricsMsg, Heartbeat, MarkerFrame, ProcessKind, ServiceNames, SettledReply, SettledRequest,
+    open, qos,
 };
 use clap::Parser;
 use iceoryx2::node::Node;

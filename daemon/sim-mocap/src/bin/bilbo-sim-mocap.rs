@@ -367,7 +367,9 @@ impl Source {
             FrameOutcome::Empty => {}
             FrameOutcome::Rejected(e) => {
                 if let Some(more) = self.complaints.frame.allow(now) {
-                    tracing::error!("marker frame not sent: {e} ({more} more since the last report)");
+                    tracing::error!(
+                        "marker frame not sent: {e} ({more} more since the last report)"
+                    );
                 }
             }
         }
@@ -378,9 +380,12 @@ impl Source {
         let status = self.sim.health(now);
         if self.last_status != Some(status) {
             let age = |arm| {
-                self.sim.arm(arm).age_ns(now).map_or("no state".to_owned(), |a| {
-                    format!("{:.0} ms", a as f64 * 1e-6)
-                })
+                self.sim
+                    .arm(arm)
+                    .age_ns(now)
+                    .map_or("no state".to_owned(), |a| {
+                        format!("{:.0} ms", a as f64 * 1e-6)
+                    })
             };
             match status {
                 HealthStatus::Ready => tracing::info!("ready: publishing marker frames"),
