@@ -324,13 +324,16 @@ impl EpisodeRunner {
         }
         let spec = StartSpec::check(cmd, checks, io)?;
         let settings = &io.config.episode;
+        // Request ids run on across episodes (settled and plan requests alike): a planner
+        // that answers late must not have its answer taken for a later episode's request.
         let engine = EpisodeEngine::new(
             spec.mode,
             settings,
             spec.range,
             EngineTiming::from_settings(settings),
             now,
-        )?;
+        )?
+        .with_request_ids_after(self.request_seq);
         if io.planner.is_none() || io.settled.is_none() {
             return Err(StartRefusal::NoServices);
         }
@@ -648,6 +651,7 @@ impl EpisodeRunner {
             let reason = "no commanded state".to_owned();
             return self.feed(now, EngineEvent::Abort { reason }, io, out);
         };
+        self.request_seq = self.request_seq.max(order.request_id);
         let req = plan_request(&order, run.fling_method, start, run.bag);
         let context = run.context();
         let sent = io.planner.map(|c| c.send_copy(req));

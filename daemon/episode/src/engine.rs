@@ -338,6 +338,19 @@ impl EpisodeEngine {
         })
     }
 
+    /// Numbers this episode's plan requests after `last_used`: an adapter whose planner lives
+    /// longer than one episode keeps request ids unique across episodes, so a late answer to
+    /// an earlier episode's request is never taken for this one's.
+    pub fn with_request_ids_after(mut self, last_used: u64) -> EpisodeEngine {
+        self.request_seq = last_used;
+        self
+    }
+
+    /// The last plan request id used.
+    pub fn last_request_id(&self) -> u64 {
+        self.request_seq
+    }
+
     /// The decision logic (budget, stage, decisions so far).
     pub fn episode(&self) -> &Episode {
         &self.episode
