@@ -94,56 +94,12 @@ pub fn run_with(
                 options.domain.as_deref().unwrap_or("(default)")
             );
         }
-        readers.metrics(|m| match crate::metrics::metrics(m, &targets) {
-            Ok(v) => {
-                stats.forwarded(Source::Metrics);
-                sink.metrics(&v);
-            }
-            Err(e) => invalid(&mut stats, Source::Metrics, &e, now),
-        });
-        readers.events(|e| match crate::events::event(e, &targets) {
-            Ok((v, line)) => {
-                stats.forwarded(Source::Events);
-                sink.event(&v, &line);
-            }
-            Err(err) => invalid(&mut stats, Source::Events, &err, now),
-        });
+        forward_streams(readers, sink, &mut stats, &targets, now);
         if tick.due(now) {
-            for (arm, source) in [(Arm::Left, Source::ArmLeft), (Arm::Right, Source::ArmRight)] {
-                if let Some(state) = readers.arm(arm, now, &mut stats) {
-                    match crate::joints::joint_state(arm, &state) {
-                        Ok(Some(v)) => {
-                            stats.forwarded(source);
-                            sink.joint_state(&v);
-                        }
-                        Ok(None) => {}
-                        Err(e) => invalid(&mut stats, source, &e, now),
-                    }
-                }
-            }
-            let mut newest = None;
-            readers.markers(|f| match crate::markers::marker_cloud(f) {
-                Ok(c) => newest = Some(c),
-                Err(e) => invalid(&mut stats, Source::Markers, &e, now),
-            });
-            if let Some(c) = newest {
-                stats.forwarded(Source::Markers);
-                sink.markers(&c);
-            }
+            forward_sampled(readers, sink, &mut stats, now);
         }
         if status.due(now) {
-            let report = readers.status();
-            stats.set_connected(Source::Status, report.is_some());
-            if let Some(s) = report {
-                match crate::status::status(&s) {
-                    Ok(Some(v)) => {
-                        stats.forwarded(Source::Status);
-                        sink.status(&v);
-                    }
-                    Ok(None) => {}
-                    Err(e) => invalid(&mut stats, Source::Status, &e, now),
-                }
-            }
+            forward_status(readers, sink, &mut stats, now);
         }
         if stats_pace.due(now) {
             sink.stats(&stats);
@@ -161,6 +117,81 @@ pub fn run_with(
             .saturating_duration_since(Instant::now())
             .clamp(Duration::from_millis(1), MAX_SLEEP);
         std::thread::sleep(wait);
+    }
+}
+
+/// Every metrics message and event waiting, forwarded as it comes.
+fn forward_streams(
+    readers: &mut Readers,
+    sink: &mut impl Sink,
+    stats: &mut StatsView,
+    targets: &crate::metrics::Targets,
+    now: Instant,
+) {
+    readers.metrics(|m| match crate::metrics::metrics(m, targets) {
+        Ok(v) => {
+            stats.forwarded(Source::Metrics);
+            sink.metrics(&v);
+        }
+        Err(e) => invalid(stats, Source::Metrics, &e, now),
+    });
+    readers.events(|e| match crate::events::event(e, targets) {
+        Ok((v, line)) => {
+            stats.forwarded(Source::Events);
+            sink.event(&v, &line);
+        }
+        Err(err) => invalid(stats, Source::Events, &err, now),
+    });
+}
+
+/// Both arms' newest states and the newest marker cloud, at the display's rate.
+fn forward_sampled(
+    readers: &mut Readers,
+    sink: &mut impl Sink,
+    stats: &mut StatsView,
+    now: Instant,
+) {
+    for (arm, source) in [(Arm::Left, Source::ArmLeft), (Arm::Right, Source::ArmRight)] {
+        if let Some(state) = readers.arm(arm, now, stats) {
+            match crate::joints::joint_state(arm, &state) {
+                Ok(Some(v)) => {
+                    stats.forwarded(source);
+                    sink.joint_state(&v);
+                }
+                Ok(None) => {}
+                Err(e) => invalid(stats, source, &e, now),
+            }
+        }
+    }
+    let mut newest = None;
+    readers.markers(|f| match crate::markers::marker_cloud(f) {
+        Ok(c) => newest = Some(c),
+        Err(e) => invalid(stats, Source::Markers, &e, now),
+    });
+    if let Some(c) = newest {
+        stats.forwarded(Source::Markers);
+        sink.markers(&c);
+    }
+}
+
+/// The control's status, when it reports.
+fn forward_status(
+    readers: &mut Readers,
+    sink: &mut impl Sink,
+    stats: &mut StatsView,
+    now: Instant,
+) {
+    let report = readers.status();
+    stats.set_connected(Source::Status, report.is_some());
+    if let Some(s) = report {
+        match crate::status::status(&s) {
+            Ok(Some(v)) => {
+                stats.forwarded(Source::Status);
+                sink.status(&v);
+            }
+            Ok(None) => {}
+            Err(e) => invalid(stats, Source::Status, &e, now),
+        }
     }
 }
 
