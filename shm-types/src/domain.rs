@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use iceoryx2::config::Config;
-use iceoryx2::prelude::{FileName, Path, SemanticString};
+use iceoryx2::prelude::{FileName, Path, SemanticString, SemanticStringError};
 
 use crate::services::{PrefixError, check_prefix};
 
@@ -27,13 +27,29 @@ pub enum DomainError {
     /// The prefix breaks the naming rules.
     #[error("iceoryx2 domain prefix: {0}")]
     Prefix(#[from] PrefixError),
-    /// The root path is not absolute or not accepted by iceoryx2.
-    #[error("iceoryx2 root path {path:?}: {reason}")]
+    /// iceoryx2 does not accept the prefix as a file name.
+    #[error("iceoryx2 domain prefix {prefix:?}: {source}")]
+    PrefixRejected {
+        /// The prefix.
+        prefix: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SemanticStringError,
+    },
+    /// The root path is not absolute.
+    #[error("iceoryx2 root path {path:?}: must be absolute")]
+    RootPathRelative {
+        /// The path.
+        path: String,
+    },
+    /// iceoryx2 does not accept the root path.
+    #[error("iceoryx2 root path {path:?}: {source}")]
     RootPath {
         /// The path.
         path: String,
-        /// What is wrong.
-        reason: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SemanticStringError,
     },
 }
 
@@ -44,10 +60,11 @@ pub enum DomainError {
 pub fn domain_config(prefix: &str) -> Result<Config, DomainError> {
     check_prefix(prefix, false)?;
     let mut config = Config::default();
-    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| PrefixError::Rejected {
-        name: prefix.to_owned(),
-        reason: format!("{e:?}"),
-    })?;
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|source| DomainError::PrefixRejected {
+            prefix: prefix.to_owned(),
+            source,
+        })?;
     Ok(config)
 }
 
@@ -55,14 +72,15 @@ pub fn domain_config(prefix: &str) -> Result<Config, DomainError> {
 /// `/run/bilbo/` for a systemd service whose tmp cleaner must not touch the node files.
 pub fn domain_config_with_root(prefix: &str, root: &str) -> Result<Config, DomainError> {
     let mut config = domain_config(prefix)?;
-    let bad = |reason: String| DomainError::RootPath {
-        path: root.to_owned(),
-        reason,
-    };
     if !root.starts_with('/') {
-        return Err(bad("must be absolute".to_owned()));
+        return Err(DomainError::RootPathRelative {
+            path: root.to_owned(),
+        });
     }
-    let path = Path::new(root.as_bytes()).map_err(|e| bad(format!("{e:?}")))?;
+    let path = Path::new(root.as_bytes()).map_err(|source| DomainError::RootPath {
+        path: root.to_owned(),
+        source,
+    })?;
     config.global.set_root_path(&path);
     Ok(config)
 }

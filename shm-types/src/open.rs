@@ -30,22 +30,30 @@ use crate::status::ControlStatus;
 use crate::trajectory::{BimanualSample, TrajectoryHeader};
 
 /// A service or port could not be opened or created.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{what} {service:?}: {reason}")]
+///
+/// iceoryx2's own error is kept as the source (its `Display` names the cause, e.g. "the
+/// service exists with an incompatible type"), so a caller can still tell which it was.
+#[derive(Debug, thiserror::Error)]
+#[error("{what} {service:?}: {source}")]
 pub struct OpenError {
     /// What was being opened ("publish-subscribe service", "publisher", ...).
     pub what: &'static str,
     /// The service name.
     pub service: String,
     /// iceoryx2's error.
-    pub reason: String,
+    #[source]
+    pub source: Box<dyn core::error::Error + Send + Sync>,
 }
 
-fn open_error(what: &'static str, name: &ServiceName, e: impl core::fmt::Debug) -> OpenError {
+fn open_error(
+    what: &'static str,
+    name: &ServiceName,
+    e: impl core::error::Error + Send + Sync + 'static,
+) -> OpenError {
     OpenError {
         what,
         service: name.as_str().to_owned(),
-        reason: format!("{e:?}"),
+        source: Box::new(e),
     }
 }
 

@@ -16,6 +16,7 @@
 //! name and messaging pattern together (`docs/shared-memory.md`).
 
 use iceoryx2::prelude::ServiceName;
+use iceoryx2::service::service_name::ServiceNameError;
 
 use crate::heartbeat::ProcessKind;
 use crate::robot::Arm;
@@ -59,12 +60,13 @@ pub enum PrefixError {
         prefix: String,
     },
     /// iceoryx2 rejected the resulting name (should not happen for a valid prefix).
-    #[error("iceoryx2 rejects the service name {name:?}: {reason}")]
+    #[error("iceoryx2 rejects the service name {name:?}: {source}")]
     Rejected {
         /// The full name.
         name: String,
         /// iceoryx2's error.
-        reason: String,
+        #[source]
+        source: ServiceNameError,
     },
 }
 
@@ -126,9 +128,9 @@ impl ServiceNames {
         let base = format!("{prefix}/v{}", crate::WIRE_VERSION);
         let name = |suffix: &str| {
             let full = format!("{base}/{suffix}");
-            ServiceName::new(&full).map_err(|e| PrefixError::Rejected {
+            ServiceName::new(&full).map_err(|source| PrefixError::Rejected {
                 name: full.clone(),
-                reason: format!("{e:?}"),
+                source,
             })
         };
         let per_arm = |what: &str| -> Result<[ServiceName; 2], PrefixError> {

@@ -317,5 +317,19 @@ fn opening_with_a_different_payload_type_is_refused() {
     let _ok = open::bag_metrics(d.node(), &d.names).unwrap();
     let wrong = open::pub_sub::<_, Heartbeat>(d.node(), d.names.bag_metrics(), &qos::BAG_METRICS);
     let err = wrong.unwrap_err();
-    assert!(err.reason.contains("IncompatibleTypes"), "{err}");
+    // iceoryx2's own error is kept as the source: the caller can tell which refusal it was.
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+    };
+    assert_eq!(
+        err.source
+            .downcast_ref::<PublishSubscribeOpenOrCreateError>(),
+        Some(
+            &PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleTypes
+            )
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("IncompatibleTypes"), "{err}");
 }

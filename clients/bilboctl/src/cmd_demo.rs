@@ -112,8 +112,8 @@ pub fn run(a: DemoArgs) -> Result<ExitCode, Failure> {
         profile: Some(bilbo_config::DEV_HOST.into()),
         overrides: overrides.clone(),
     };
-    let config = stack_args.load_config().map_err(Failure::Input)?.config;
-    let stop = Termination::register().map_err(Failure::Input)?;
+    let config = stack_args.load_config()?.config;
+    let stop = Termination::register()?;
     println!(
         "bilbo demo: a simulated stack (two simulated Franka arms, a surrogate bag — a seeded \
          model, not a physics simulation) on bag {} in the hard state; output in {}",

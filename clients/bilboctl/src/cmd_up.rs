@@ -78,8 +78,8 @@ pub fn run_up(a: UpArgs) -> Result<ExitCode, Failure> {
             a.stack.prefix
         )));
     }
-    a.stack.load_config().map_err(Failure::Input)?;
-    let stop = Termination::register().map_err(Failure::Input)?;
+    a.stack.load_config()?;
+    let stop = Termination::register()?;
     let spec = StackSpec {
         domain: a.stack.domain.clone(),
         prefix: a.stack.prefix.clone(),

@@ -81,31 +81,27 @@ pub fn watch(
     let sub = service
         .subscriber_builder()
         .create()
-        .map_err(|e| Failure::Unavailable(format!("events subscriber: {e:?}")))?;
+        .map_err(|e| Failure::Unavailable(format!("events subscriber: {e}")))?;
     let started = Instant::now();
-    let mut last_bar = Instant::now();
-    let mut bar_shown = false;
+    let mut bar = ProgressBar::new(!json_out);
     let mut invalid = 0u64;
-    let tty = !json_out;
     loop {
         if stop.requested().is_some() {
             return Ok(None);
         }
-        if timeout.is_some_and(|t| started.elapsed() > t) {
+        if let Some(t) = timeout
+            && started.elapsed() > t
+        {
             return Err(Failure::Negative(format!(
-                "the episode did not end within {:?}",
-                timeout.unwrap_or_default()
+                "the episode did not end within {t:?}"
             )));
         }
         while let Some(sample) = sub
             .receive()
-            .map_err(|e| Failure::Unavailable(format!("events: {e:?}")))?
+            .map_err(|e| Failure::Unavailable(format!("events: {e}")))?
         {
             let e = *sample.payload();
-            if bar_shown {
-                eprint!("\r\x1b[2K");
-                bar_shown = false;
-            }
+            bar.clear();
             // The events service is shared memory: a sample that does not validate is not
             // shown as if it were the daemon's, but it is said, not silently dropped.
             if let Err(why) = e.validate() {
@@ -129,35 +125,71 @@ pub fn watch(
                 return Ok(phase);
             }
         }
-        if tty && last_bar.elapsed() > Duration::from_millis(200) {
-            last_bar = Instant::now();
-            if let Ok(s) = stack.status() {
-                let a = &s.arms[0];
-                if a.mode == LoopMode::Streaming.code() && a.samples > 0 {
-                    let frac = f64::from(a.sample) / f64::from(a.samples);
-                    let n = (frac * 30.0).round() as usize;
-                    eprint!(
-                        "\r\x1b[2K  motion {} [{}{}] {:3.0} %",
-                        a.plan_id,
-                        "#".repeat(n.min(30)),
-                        " ".repeat(30 - n.min(30)),
-                        frac * 100.0
-                    );
-                    let _ = std::io::stderr().flush();
-                    bar_shown = true;
-                }
-            }
-        }
+        bar.refresh(stack);
         std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The left arm's motion progress on stderr between events, on a terminal only (not with
+/// `--json`, whose output a program reads).
+struct ProgressBar {
+    enabled: bool,
+    last: Instant,
+    shown: bool,
+}
+
+impl ProgressBar {
+    const WIDTH: usize = 30;
+
+    fn new(enabled: bool) -> ProgressBar {
+        ProgressBar {
+            enabled,
+            last: Instant::now(),
+            shown: false,
+        }
+    }
+
+    /// Clears the bar's line before an event line is printed.
+    fn clear(&mut self) {
+        if self.shown {
+            eprint!("\r\x1b[2K");
+            self.shown = false;
+        }
+    }
+
+    /// Redraws the bar every 200 ms while the left arm streams a motion.
+    fn refresh(&mut self, stack: &Stack) {
+        if !self.enabled || self.last.elapsed() <= Duration::from_millis(200) {
+            return;
+        }
+        self.last = Instant::now();
+        let Ok(s) = stack.status() else {
+            return;
+        };
+        let a = &s.arms[0];
+        if a.mode != LoopMode::Streaming.code() || a.samples == 0 {
+            return;
+        }
+        let frac = f64::from(a.sample) / f64::from(a.samples);
+        let n = ((frac * Self::WIDTH as f64).round() as usize).min(Self::WIDTH);
+        eprint!(
+            "\r\x1b[2K  motion {} [{}{}] {:3.0} %",
+            a.plan_id,
+            "#".repeat(n),
+            " ".repeat(Self::WIDTH - n),
+            frac * 100.0
+        );
+        let _ = std::io::stderr().flush();
+        self.shown = true;
     }
 }
 
 /// Runs `bilboctl watch`.
 pub fn run(a: WatchArgs) -> Result<ExitCode, Failure> {
     let stack = Stack::join(&a.stack)?;
-    let config = a.stack.load_config().map_err(Failure::Input)?.config;
+    let config = a.stack.load_config()?.config;
     let e = &config.episode;
-    let stop = Termination::register().map_err(Failure::Input)?;
+    let stop = Termination::register()?;
     let phase = watch(
         &stack,
         a.until_end,

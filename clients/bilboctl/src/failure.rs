@@ -38,6 +38,21 @@ impl std::fmt::Display for Failure {
     }
 }
 
+impl From<bilbo_process::StackArgsError> for Failure {
+    fn from(e: bilbo_process::StackArgsError) -> Self {
+        match e {
+            bilbo_process::StackArgsError::Access(_) => Failure::Denied(e.to_string()),
+            _ => Failure::Input(e.to_string()),
+        }
+    }
+}
+
+impl From<bilbo_process::SignalError> for Failure {
+    fn from(e: bilbo_process::SignalError) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
 impl From<bilbo_config::ConfigError> for Failure {
     fn from(e: bilbo_config::ConfigError) -> Self {
         Failure::Input(e.to_string())

@@ -23,7 +23,7 @@ pub struct Stack {
 impl Stack {
     /// Joins the stack `args` names (no process is started).
     pub fn join(args: &StackArgs) -> Result<Stack, Failure> {
-        let names = args.names().map_err(Failure::Input)?;
+        let names = args.names()?;
         let loaded = bilbo_config::load_with_profile(
             args.config.as_deref(),
             args.profile.as_deref(),

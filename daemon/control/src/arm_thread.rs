@@ -14,6 +14,7 @@ use bilbo_process::{create_node, monotonic_ns};
 use bilbo_shm_types::{Arm, RobotModelCode, ServiceNames};
 
 use crate::arm_loop::{ArmLoop, StateSource};
+use crate::error::ArmThreadError;
 use crate::handoff::Shared;
 use crate::shm_io::{arm_state_source, setpoint_sink};
 
@@ -56,20 +57,19 @@ pub fn spawn(
     config: ArmThreadConfig,
     shared: Arc<Shared>,
     stack_bytes: usize,
-) -> std::io::Result<JoinHandle<Result<(), String>>> {
+) -> std::io::Result<JoinHandle<Result<(), ArmThreadError>>> {
     std::thread::Builder::new()
         .name(format!("rt-{}", config.arm.name()))
         .stack_size(stack_bytes)
         .spawn(move || run(&config, &shared))
 }
 
-fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
+fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), ArmThreadError> {
     let arm = c.arm;
     let node = create_node(
         c.domain.as_deref(),
         &format!("bilbo-control-{}", arm.name()),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let started = monotonic_ns();
     let give_up = || {
         shared.exit.load(Ordering::Relaxed)
@@ -101,34 +101,28 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
             }
         }
         if give_up() {
+            let (arm, wait_ms) = (arm.name(), c.arm_wait_ns / 1_000_000);
             return Err(match last {
-                None => format!(
-                    "{} arm: no valid state from its bilbo-arm within {} ms",
-                    arm.name(),
-                    c.arm_wait_ns / 1_000_000
-                ),
-                Some(_) => format!(
-                    "{} arm: its commanded position did not stand still within {} ms (the \
-                     arm still moves on a previous stream)",
-                    arm.name(),
-                    c.arm_wait_ns / 1_000_000
-                ),
+                None => ArmThreadError::NoState { arm, wait_ms },
+                Some(_) => ArmThreadError::NotStill { arm, wait_ms },
             });
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     };
     if first.robot_model != c.model.code() {
-        return Err(format!(
-            "{} arm: the arm reports robot model code {} but the configuration says {} — \
-             refusing to drive it with the wrong limits",
-            arm.name(),
-            first.robot_model,
-            c.model.name()
-        ));
+        return Err(ArmThreadError::WrongModel {
+            arm: arm.name(),
+            reported: first.robot_model,
+            configured: c.model.name(),
+        });
     }
-    let streamer = ArmStreamer::new(&c.limits, first.q_commanded, c.stop)
-        .map_err(|e| format!("{} arm: {e}", arm.name()))?;
-    let stats = LoopStats::new(PERIOD_NS, c.deadline_budget_ns).map_err(|e| e.to_string())?;
+    let streamer = ArmStreamer::new(&c.limits, first.q_commanded, c.stop).map_err(|source| {
+        ArmThreadError::Streamer {
+            arm: arm.name(),
+            source: Box::new(source),
+        }
+    })?;
+    let stats = LoopStats::new(PERIOD_NS, c.deadline_budget_ns)?;
 
     let report = rt::apply_to_current_thread(&c.rt);
     for w in &report.warnings {
@@ -139,8 +133,7 @@ fn run(c: &ArmThreadConfig, shared: &Shared) -> Result<(), String> {
         .store(report.fifo, Ordering::Relaxed);
 
     let clock = MonotonicClock;
-    let schedule =
-        Schedule::joining(c.epoch_ns, PERIOD_NS, monotonic_ns()).map_err(|e| e.to_string())?;
+    let schedule = Schedule::joining(c.epoch_ns, PERIOD_NS, monotonic_ns())?;
     let mut arm_loop = ArmLoop::new(arm, &clock, schedule, stats, streamer, sink, source, shared)
         .with_pacing(c.pacing);
     arm_loop.run();

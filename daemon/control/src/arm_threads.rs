@@ -12,7 +12,7 @@ use bilbo_process::rt::RtSettings;
 use bilbo_shm_types::{Arm, LoopMode, ServiceNames};
 
 use crate::arm_thread::{self, ArmThreadConfig, PERIOD_NS};
-use crate::error::ControlError;
+use crate::error::{ArmThreadError, ControlError, ThreadEndCause};
 use crate::handoff::Shared;
 use crate::plan_gate::ArmSetup;
 
@@ -23,12 +23,12 @@ pub const ARM_THREAD_STACK_BYTES: usize = 1024 * 1024;
 const PREFAULT_STACK_KIB: usize = 256;
 
 /// An arm thread that ended while the daemon ran.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug)]
 pub struct ThreadEnd {
     /// Which.
     pub arm: Arm,
-    /// Its error, "ended" or "panicked".
-    pub reason: String,
+    /// How it ended.
+    pub end: ThreadEndCause,
 }
 
 /// Both arm threads (see the module docs).
@@ -36,7 +36,7 @@ pub struct ThreadEnd {
 pub struct ArmThreads {
     /// What the threads and the supervisor share.
     pub shared: Arc<Shared>,
-    threads: Vec<(Arm, JoinHandle<Result<(), String>>)>,
+    threads: Vec<(Arm, JoinHandle<Result<(), ArmThreadError>>)>,
     epoch_ns: u64,
 }
 
@@ -103,12 +103,12 @@ impl ArmThreads {
     pub fn ended(&mut self) -> Option<ThreadEnd> {
         let idx = self.threads.iter().position(|(_, h)| h.is_finished())?;
         let (arm, handle) = self.threads.remove(idx);
-        let reason = match handle.join() {
-            Ok(Ok(())) => "ended".to_owned(),
-            Ok(Err(e)) => e,
-            Err(_) => "panicked".to_owned(),
+        let end = match handle.join() {
+            Ok(Ok(())) => ThreadEndCause::Ended,
+            Ok(Err(e)) => ThreadEndCause::Failed(e),
+            Err(_) => ThreadEndCause::Panicked,
         };
-        Some(ThreadEnd { arm, reason })
+        Some(ThreadEnd { arm, end })
     }
 
     /// Both loops have left their start.

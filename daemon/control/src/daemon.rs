@@ -31,7 +31,7 @@ use bilbo_shm_types::{
 
 use crate::arm_threads::{ArmThreads, ThreadEnd};
 use crate::episode_runner::{EpisodeIo, EpisodeRunner, RunnerRequest, StartChecks};
-use crate::error::{ControlError, ExecuteRefusal};
+use crate::error::{CommandRefusal, ControlError, ExecuteRefusal};
 use crate::events::EventContext;
 use crate::handoff::{ArmShared, PlanProgress, RtEvent};
 use crate::messages;
@@ -215,10 +215,10 @@ impl Daemon {
                 self.latch(StopReason::Signal { signal }, now);
                 return Ok(());
             }
-            if let Some(ThreadEnd { arm, reason }) = self.arms.ended() {
+            if let Some(ThreadEnd { arm, end }) = self.arms.ended() {
                 return Err(ControlError::ArmThread {
                     arm: arm.name(),
-                    reason,
+                    end,
                 });
             }
             self.ports.peers.poll(now);
@@ -337,19 +337,16 @@ impl Daemon {
         let request_id = cmd.request_id.max(1);
         let code = match cmd.validate().and_then(|()| cmd.command()) {
             Ok(code) => code,
-            Err(e) => return self.reply(request_id, Err(format!("invalid command: {e}"))),
+            Err(e) => return self.reply(request_id, Err(CommandRefusal::Invalid(e))),
         };
         let result = match code {
-            CommandCode::Execute if self.runner.running() => {
-                Err("refused: an episode is running".to_owned())
-            }
+            CommandCode::Execute if self.runner.running() => Err(CommandRefusal::EpisodeRunning),
             CommandCode::Execute => {
                 self.receive_trajectories(now);
                 self.execute(now).map_err(|refusal| {
-                    let msg = refusal.to_string();
                     self.gate.count_rejected();
-                    self.fault(&msg, now);
-                    msg
+                    self.fault(&refusal.to_string(), now);
+                    CommandRefusal::Execute(refusal)
                 })
             }
             CommandCode::Abort => {
@@ -363,26 +360,23 @@ impl Daemon {
         self.reply(request_id, result)
     }
 
-    fn reply(&self, request_id: u64, result: Result<String, String>) -> EpisodeReply {
+    fn reply(&self, request_id: u64, result: Result<String, CommandRefusal>) -> EpisodeReply {
         let r = self.runner.report();
-        let (status, msg) = match &result {
+        let (status, msg) = match result {
             Ok(m) => (ReplyStatus::Accepted, m),
-            Err(m) => (ReplyStatus::Rejected, m),
+            Err(refusal) => (ReplyStatus::Rejected, refusal.to_string()),
         };
-        messages::reply(request_id, status, r.phase, r.stage, r.id, r.actions, msg)
+        messages::reply(request_id, status, r.phase, r.stage, r.id, r.actions, &msg)
     }
 
-    fn start_episode(&mut self, cmd: &EpisodeCommand, now: u64) -> Result<String, String> {
+    fn start_episode(&mut self, cmd: &EpisodeCommand, now: u64) -> Result<String, CommandRefusal> {
         let checks = StartChecks {
             latched: self.supervisor.latched(),
             stack_bag: self.options.stack_bag.as_deref(),
             sim_state: self.options.sim_state,
         };
         let mut io = episode_io(&self.options, &self.arms, &mut self.ports);
-        let msg = self
-            .runner
-            .start(cmd, checks, now, &mut io)
-            .map_err(|e| e.to_string())?;
+        let msg = self.runner.start(cmd, checks, now, &mut io)?;
         self.watch_episode_peers(true);
         Ok(msg)
     }
@@ -446,24 +440,23 @@ impl Daemon {
             .newest()
             .is_some_and(|h| h.plan_id == plan_id && h.request_id == request_id);
         let result = if arrived {
-            self.execute(now).map_err(|refusal| {
-                self.gate.count_rejected();
-                refusal.to_string()
-            })
+            self.execute(now)
+                .inspect_err(|_| self.gate.count_rejected())
         } else {
-            Err(format!(
-                "plan {plan_id} was announced but its trajectory did not arrive"
-            ))
+            Err(ExecuteRefusal::NotArrived { plan_id })
         };
-        if let Err(msg) = &result {
-            self.fault(msg, now);
-        }
-        let mut io = episode_io(&self.options, &self.arms, &mut self.ports);
         match result {
-            Ok(msg) => self
-                .runner
-                .motion_started(now, request_id, plan_id, samples, &msg, &mut io),
-            Err(msg) => self.runner.motion_refused(now, &msg, &mut io),
+            Ok(msg) => {
+                let mut io = episode_io(&self.options, &self.arms, &mut self.ports);
+                self.runner
+                    .motion_started(now, request_id, plan_id, samples, &msg, &mut io)
+            }
+            Err(refusal) => {
+                let msg = refusal.to_string();
+                self.fault(&msg, now);
+                let mut io = episode_io(&self.options, &self.arms, &mut self.ports);
+                self.runner.abort(&msg, now, &mut io)
+            }
         }
     }
 

@@ -61,7 +61,7 @@ pub struct EpisodeIo<'a> {
 pub enum RunnerRequest {
     /// Accept plan `plan_id` (the planner's answer to `request_id`, `samples` long) from the
     /// trajectory service and start it on both arms; answer with
-    /// [`EpisodeRunner::motion_started`] or [`EpisodeRunner::motion_refused`].
+    /// [`EpisodeRunner::motion_started`] or [`EpisodeRunner::abort`].
     StartMotion {
         /// The plan request.
         request_id: u64,
@@ -162,9 +162,36 @@ fn mode_of(m: EpisodeMode) -> Mode {
 }
 
 fn stage_code(engine: &EpisodeEngine) -> EpisodeStage {
-    match engine.stage() {
+    wire_stage(engine.stage())
+}
+
+fn wire_stage(stage: bilbo_episode::Stage) -> EpisodeStage {
+    match stage {
         bilbo_episode::Stage::Dynamic => EpisodeStage::Dynamic,
         bilbo_episode::Stage::Refinement => EpisodeStage::Refinement,
+    }
+}
+
+/// A decision's step as the recording names it (`fling`, `refine`, `reverse`, `stop`), with
+/// a refinement's signed change of the gripper distance.
+pub fn recorded_action(step: &bilbo_episode::Step) -> (&'static str, Option<f64>) {
+    match step {
+        bilbo_episode::Step::Act {
+            action: Action::Fling,
+            ..
+        } => ("fling", None),
+        bilbo_episode::Step::Act {
+            action: Action::Refine { delta_m },
+            reason,
+        } => (
+            if *reason == Reason::Reversal {
+                "reverse"
+            } else {
+                "refine"
+            },
+            Some(*delta_m),
+        ),
+        bilbo_episode::Step::Done(_) => ("stop", None),
     }
 }
 
@@ -448,23 +475,14 @@ impl EpisodeRunner {
         out
     }
 
-    /// The motion asked for could not be started (`why`, already published as a fault): the
-    /// episode is aborted with it.
-    pub fn motion_refused(
-        &mut self,
-        now: u64,
-        why: &str,
-        io: &mut EpisodeIo<'_>,
-    ) -> Vec<RunnerRequest> {
+    /// Aborts the running episode: the operator, a fault, or a motion asked for by
+    /// [`RunnerRequest::StartMotion`] that could not be started (`why`, already published as
+    /// a fault). The caller stops the arms.
+    pub fn abort(&mut self, why: &str, now: u64, io: &mut EpisodeIo<'_>) -> Vec<RunnerRequest> {
         let mut out = Vec::new();
         let reason = why.to_owned();
         self.feed(now, EngineEvent::Abort { reason }, io, &mut out);
         out
-    }
-
-    /// Aborts the running episode (operator or fault: the caller stops the arms).
-    pub fn abort(&mut self, why: &str, now: u64, io: &mut EpisodeIo<'_>) -> Vec<RunnerRequest> {
-        self.motion_refused(now, why, io)
     }
 
     fn poll_settled(&mut self, now: u64, io: &mut EpisodeIo<'_>, out: &mut Vec<RunnerRequest>) {
@@ -679,29 +697,14 @@ impl EpisodeRunner {
         let Some(rec) = &mut self.recording else {
             return;
         };
-        let (action, delta_m) = match &record.step {
-            bilbo_episode::Step::Act {
-                action: Action::Fling,
-                ..
-            } => ("fling", None),
-            bilbo_episode::Step::Act {
-                action: Action::Refine { delta_m },
-                reason,
-            } => (
-                if *reason == Reason::Reversal {
-                    "reverse"
-                } else {
-                    "refine"
-                },
-                Some(*delta_m),
-            ),
-            bilbo_episode::Step::Done(_) => ("stop", None),
-        };
+        let (action, delta_m) = recorded_action(&record.step);
+        // The decision's own count and stage: the engine has already counted the action it
+        // decided (and may have moved on to refinement) when the decision is carried out.
         let d = bilbo_recording::Decision {
             t_ns: now,
             episode_id: context.episode_id,
-            actions_done: context.actions,
-            stage: context.stage.name().to_owned(),
+            actions_done: record.actions_before,
+            stage: wire_stage(record.stage).name().to_owned(),
             action: action.to_owned(),
             delta_m,
             reason: record.to_string(),

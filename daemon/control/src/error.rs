@@ -1,44 +1,49 @@
 //! Why the daemon could not start or run, and why it refuses an operator's command: typed,
 //! with the cause kept (`#[source]`) until it is printed.
 
-use bilbo_control_core::{Rejection, StopReason};
+use bilbo_control_core::{Rejection, ScheduleError, StatsError, StopReason, StreamerError};
 use bilbo_episode::EpisodeError;
 use bilbo_shm_types::WireError;
+use bilbo_shm_types::open::OpenError;
+use iceoryx2::port::reader::{EntryHandleError, ReaderCreateError};
+use iceoryx2::port::writer::{EntryHandleMutError, WriterCreateError};
 
 /// The daemon cannot start or has to stop.
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
-    /// The command line, the configuration file or the signal handlers.
-    #[error("{what}: {reason}")]
-    Setup {
-        /// What was being set up.
-        what: &'static str,
-        /// Why it failed.
-        reason: String,
+    /// The signal handlers.
+    #[error(transparent)]
+    Signals(#[from] bilbo_process::SignalError),
+    /// The stack flags or the configuration they load.
+    #[error(transparent)]
+    Stack(#[from] bilbo_process::StackArgsError),
+    /// `--sim-state` names no state.
+    #[error("--sim-state {given:?}: expected easy or hard")]
+    SimState {
+        /// What was given.
+        given: String,
     },
     /// The iceoryx2 node.
     #[error(transparent)]
     Node(#[from] bilbo_process::NodeError),
     /// A service could not be opened or created.
     #[error(transparent)]
-    Service(#[from] bilbo_shm_types::open::OpenError),
+    Service(#[from] OpenError),
     /// A port (publisher, subscriber, server, client, writer) of an open service.
-    #[error("{what}: {reason}")]
+    #[error("{what}: {source}")]
     Port {
         /// Which port.
         what: &'static str,
         /// iceoryx2's error.
-        reason: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The status blackboard is held by someone else.
     #[error(
-        "status blackboard: {reason} (still held open by a reader of a previous daemon, or \
-         another bilbo-control runs on this prefix)"
+        "{0} (still held open by a reader of a previous daemon, or another bilbo-control runs \
+         on this prefix)"
     )]
-    StatusBoard {
-        /// The last attempt's error.
-        reason: String,
-    },
+    StatusBoard(#[source] BoardError),
     /// A configuration value the daemon cannot run with.
     #[error("{key}: {reason}")]
     Config {
@@ -49,7 +54,7 @@ pub enum ControlError {
     },
     /// The heartbeat or the peers' watch.
     #[error("heartbeats: {0}")]
-    Heartbeat(String),
+    Heartbeat(#[from] bilbo_process::HeartbeatError),
     /// An arm thread could not be spawned.
     #[error("cannot spawn the {arm} arm thread: {source}")]
     Spawn {
@@ -60,13 +65,148 @@ pub enum ControlError {
         source: std::io::Error,
     },
     /// An arm thread ended while the daemon ran.
-    #[error("{arm} arm thread: {reason}")]
+    #[error("{arm} arm thread: {end}")]
     ArmThread {
         /// Which arm.
         arm: &'static str,
-        /// Its error, "ended" or "panicked".
-        reason: String,
+        /// How it ended.
+        #[source]
+        end: ThreadEndCause,
     },
+}
+
+/// How an arm thread ended while the daemon ran.
+#[derive(Debug, thiserror::Error)]
+pub enum ThreadEndCause {
+    /// It returned without an error (it should not while the daemon runs).
+    #[error("ended")]
+    Ended,
+    /// It could not start its loop.
+    #[error(transparent)]
+    Failed(#[from] ArmThreadError),
+    /// It panicked.
+    #[error("panicked")]
+    Panicked,
+}
+
+/// A blackboard (an arm's setpoint or state, the status) could not be opened or attached to.
+#[derive(Debug, thiserror::Error)]
+pub enum BoardError {
+    /// Its service.
+    #[error(transparent)]
+    Open(#[from] OpenError),
+    /// Its writer port (one writer per blackboard).
+    #[error("{board} writer: {source}")]
+    Writer {
+        /// Which blackboard.
+        board: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: WriterCreateError,
+    },
+    /// The writer's entry.
+    #[error("{board} entry: {source}")]
+    WriterEntry {
+        /// Which blackboard.
+        board: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: EntryHandleMutError,
+    },
+    /// Its reader port.
+    #[error("{board} reader: {source}")]
+    Reader {
+        /// Which blackboard.
+        board: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: ReaderCreateError,
+    },
+    /// The reader's entry.
+    #[error("{board} entry: {source}")]
+    ReaderEntry {
+        /// Which blackboard.
+        board: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: EntryHandleError,
+    },
+}
+
+/// An arm thread cannot start its 1 kHz loop.
+#[derive(Debug, thiserror::Error)]
+pub enum ArmThreadError {
+    /// The thread's iceoryx2 node.
+    #[error(transparent)]
+    Node(#[from] bilbo_process::NodeError),
+    /// The setpoint blackboard stays held by another writer.
+    #[error(
+        "{arm} setpoint blackboard: {source} (a previous daemon's service is still held open — \
+         is another bilbo-control running on this prefix?)"
+    )]
+    SetpointBoard {
+        /// Which arm.
+        arm: &'static str,
+        /// The last attempt's error.
+        #[source]
+        source: BoardError,
+    },
+    /// The arm's state blackboard does not appear.
+    #[error("{arm} arm state: {source} (is its bilbo-arm running?)")]
+    StateBoard {
+        /// Which arm.
+        arm: &'static str,
+        /// The last attempt's error.
+        #[source]
+        source: BoardError,
+    },
+    /// No valid state arrived in time.
+    #[error("{arm} arm: no valid state from its bilbo-arm within {wait_ms} ms")]
+    NoState {
+        /// Which arm.
+        arm: &'static str,
+        /// How long it waited.
+        wait_ms: u64,
+    },
+    /// The arm's commanded position kept moving.
+    #[error(
+        "{arm} arm: its commanded position did not stand still within {wait_ms} ms (the arm \
+         still moves on a previous stream)"
+    )]
+    NotStill {
+        /// Which arm.
+        arm: &'static str,
+        /// How long it waited.
+        wait_ms: u64,
+    },
+    /// The arm is another robot model than configured.
+    #[error(
+        "{arm} arm: the arm reports robot model code {reported} but the configuration says \
+         {configured} — refusing to drive it with the wrong limits"
+    )]
+    WrongModel {
+        /// Which arm.
+        arm: &'static str,
+        /// The code in its state.
+        reported: u8,
+        /// The configured model.
+        configured: &'static str,
+    },
+    /// The streamer refuses the limits or the start position.
+    #[error("{arm} arm: {source}")]
+    Streamer {
+        /// Which arm.
+        arm: &'static str,
+        /// Why (boxed: it carries the joint, the value and the limit).
+        #[source]
+        source: Box<StreamerError>,
+    },
+    /// The loop statistics refuse the period or budget.
+    #[error(transparent)]
+    Stats(#[from] StatsError),
+    /// The thread cannot join the shared grid.
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
 }
 
 /// A trajectory is not started.
@@ -123,9 +263,32 @@ pub enum ExecuteRefusal {
         #[source]
         rejection: Rejection,
     },
+    /// The planner announced a plan whose trajectory is not on the service.
+    #[error("plan {plan_id} was announced but its trajectory did not arrive")]
+    NotArrived {
+        /// The plan.
+        plan_id: u64,
+    },
     /// An arm thread's command queue was full, so one arm might have started alone.
     #[error("an arm thread's command queue was full: both arms stop")]
     QueueFull,
+}
+
+/// An operator's command is refused; printed only into its reply.
+#[derive(Debug, thiserror::Error)]
+pub enum CommandRefusal {
+    /// The command does not decode.
+    #[error("invalid command: {0}")]
+    Invalid(#[source] WireError),
+    /// A trajectory of the operator's own while an episode runs.
+    #[error("refused: an episode is running")]
+    EpisodeRunning,
+    /// The trajectory is not started.
+    #[error(transparent)]
+    Execute(#[from] ExecuteRefusal),
+    /// The episode is not started.
+    #[error(transparent)]
+    Start(#[from] StartRefusal),
 }
 
 /// An episode is not started.

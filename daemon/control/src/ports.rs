@@ -3,7 +3,7 @@
 //! ports on their own threads: iceoryx2 ports cannot move between threads.)
 
 use bilbo_process::{HeartbeatSender, PeerWatch, create_node};
-use bilbo_shm_types::open::{self, EpisodeService, TrajectoryService};
+use bilbo_shm_types::open::{self, EpisodeService, OpenError, TrajectoryService};
 use bilbo_shm_types::{
     BagMetricsMsg, EpisodeCommand, EpisodeReply, MarkerFrame, ProcessKind, ServiceNames, qos,
 };
@@ -57,11 +57,35 @@ impl std::fmt::Debug for Ports {
     }
 }
 
-fn port<T, E: std::fmt::Debug>(what: &'static str, r: Result<T, E>) -> Result<T, ControlError> {
+fn port<T, E: std::error::Error + Send + Sync + 'static>(
+    what: &'static str,
+    r: Result<T, E>,
+) -> Result<T, ControlError> {
     r.map_err(|e| ControlError::Port {
         what,
-        reason: format!("{e:?}"),
+        source: Box::new(e),
     })
+}
+
+/// A service the daemon runs without (the planner's, perception's) and its client: each
+/// missing one is logged, and the episode runner refuses episodes with the reason.
+fn optional_client<S, C, E: std::fmt::Display>(
+    what: &str,
+    service: Result<S, OpenError>,
+    client: impl FnOnce(&S) -> Result<C, E>,
+) -> (Option<S>, Option<C>) {
+    match service {
+        Ok(svc) => {
+            let client = client(&svc)
+                .map_err(|e| tracing::warn!("{what} client: {e}"))
+                .ok();
+            (Some(svc), client)
+        }
+        Err(e) => {
+            tracing::warn!("{e}");
+            (None, None)
+        }
+    }
 }
 
 impl Ports {
@@ -101,34 +125,14 @@ impl Ports {
                 ProcessKind::ArmRight,
                 ProcessKind::Mocap,
             ],
-        )
-        .map_err(ControlError::Heartbeat)?;
-        let (plan_service, planner) = match open::plan(&node, names) {
-            Ok(svc) => {
-                let client = svc.client_builder().create();
-                let client = client
-                    .map_err(|e| tracing::warn!("plan client: {e:?}"))
-                    .ok();
-                (Some(svc), client)
-            }
-            Err(e) => {
-                tracing::warn!("{e}");
-                (None, None)
-            }
-        };
-        let (settled_service, settled) = match open::settled(&node, names) {
-            Ok(svc) => {
-                let client = svc.client_builder().create();
-                let client = client
-                    .map_err(|e| tracing::warn!("settled client: {e:?}"))
-                    .ok();
-                (Some(svc), client)
-            }
-            Err(e) => {
-                tracing::warn!("{e}");
-                (None, None)
-            }
-        };
+        )?;
+        let (plan_service, planner) = optional_client("plan", open::plan(&node, names), |svc| {
+            svc.client_builder().create()
+        });
+        let (settled_service, settled) =
+            optional_client("settled", open::settled(&node, names), |svc| {
+                svc.client_builder().create()
+            });
         let metrics = open::bag_metrics(&node, names)
             .ok()
             .and_then(|svc| svc.subscriber_builder().create().ok());

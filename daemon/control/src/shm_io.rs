@@ -9,16 +9,61 @@ use bilbo_shm_types::{Arm, ArmState, JointSetpoint, ServiceNames};
 use iceoryx2::node::Node;
 use iceoryx2::port::reader::{EntryHandle, Reader};
 use iceoryx2::port::writer::{EntryHandleMut, Writer};
-use iceoryx2::prelude::ipc;
+use iceoryx2::prelude::{ZeroCopySend, ipc};
 
 use crate::arm_loop::{SetpointSink, StateSource};
+use crate::error::{ArmThreadError, BoardError};
 
-/// The setpoint blackboard's writer end.
-pub struct BlackboardSink {
-    entry: EntryHandleMut<ipc::Service, u32, JointSetpoint>,
+/// The single writer of a blackboard's one entry (key [`BLACKBOARD_KEY`]), kept together
+/// with its port and service: the entry lives only as long as both, and the fields drop in
+/// that order.
+pub struct BoardWriter<V: Copy + ZeroCopySend + 'static> {
+    entry: EntryHandleMut<ipc::Service, u32, V>,
     _writer: Writer<ipc::Service, u32>,
     _board: Blackboard<ipc::Service>,
 }
+
+impl<V: Copy + ZeroCopySend + 'static> std::fmt::Debug for BoardWriter<V> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("BoardWriter")
+    }
+}
+
+impl<V: Copy + ZeroCopySend + 'static> BoardWriter<V> {
+    /// Becomes the writer of `board` (`name` says which, for the error).
+    pub fn attach(
+        board: Blackboard<ipc::Service>,
+        name: &'static str,
+    ) -> Result<BoardWriter<V>, BoardError> {
+        let writer = board
+            .writer_builder()
+            .create()
+            .map_err(|source| BoardError::Writer {
+                board: name,
+                source,
+            })?;
+        let entry =
+            writer
+                .entry::<V>(&BLACKBOARD_KEY)
+                .map_err(|source| BoardError::WriterEntry {
+                    board: name,
+                    source,
+                })?;
+        Ok(BoardWriter {
+            entry,
+            _writer: writer,
+            _board: board,
+        })
+    }
+
+    /// Writes `value` (readers see it at their next read).
+    pub fn write(&mut self, value: V) {
+        self.entry.update_with_copy(value);
+    }
+}
+
+/// The setpoint blackboard's writer end.
+pub struct BlackboardSink(BoardWriter<JointSetpoint>);
 
 impl std::fmt::Debug for BlackboardSink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -34,7 +79,7 @@ impl std::fmt::Debug for BlackboardSource {
 
 impl SetpointSink for BlackboardSink {
     fn write(&mut self, sp: &JointSetpoint) {
-        self.entry.update_with_copy(*sp);
+        self.0.write(*sp);
     }
 }
 
@@ -61,35 +106,24 @@ pub fn setpoint_sink(
     names: &ServiceNames,
     arm: Arm,
     mut give_up: impl FnMut() -> bool,
-) -> Result<BlackboardSink, String> {
+) -> Result<BlackboardSink, ArmThreadError> {
+    let attempt = || -> Result<BlackboardSink, BoardError> {
+        let board = open::create_setpoint_blackboard(node, names, arm)?;
+        Ok(BlackboardSink(BoardWriter::attach(
+            board,
+            "setpoint blackboard",
+        )?))
+    };
     loop {
-        let attempt = open::create_setpoint_blackboard(node, names, arm)
-            .map_err(|e| e.to_string())
-            .and_then(|board| {
-                let writer = board.writer_builder().create().map_err(|e| {
-                    format!("writer: {e:?} (is another bilbo-control running on this prefix?)")
-                })?;
-                let entry = writer
-                    .entry::<JointSetpoint>(&BLACKBOARD_KEY)
-                    .map_err(|e| format!("entry: {e:?}"))?;
-                Ok(BlackboardSink {
-                    entry,
-                    _writer: writer,
-                    _board: board,
-                })
-            });
-        match attempt {
+        match attempt() {
             Ok(sink) => return Ok(sink),
-            Err(e) => {
-                if give_up() {
-                    return Err(format!(
-                        "{} setpoint blackboard: {e} (a previous daemon's service is still held \
-                         open — is another bilbo-control running on this prefix?)",
-                        arm.name()
-                    ));
-                }
-                std::thread::sleep(Duration::from_millis(10));
+            Err(source) if give_up() => {
+                return Err(ArmThreadError::SetpointBoard {
+                    arm: arm.name(),
+                    source,
+                });
             }
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
         }
     }
 }
@@ -101,31 +135,37 @@ pub fn arm_state_source(
     names: &ServiceNames,
     arm: Arm,
     mut give_up: impl FnMut() -> bool,
-) -> Result<BlackboardSource, String> {
+) -> Result<BlackboardSource, ArmThreadError> {
+    const BOARD: &str = "arm state blackboard";
+    let state_error = |source| ArmThreadError::StateBoard {
+        arm: arm.name(),
+        source,
+    };
     loop {
         match open::open_arm_state_blackboard(node, names, arm) {
             Ok(board) => {
-                let reader = board
-                    .reader_builder()
-                    .create()
-                    .map_err(|e| format!("{arm:?} state reader: {e:?}"))?;
+                let reader = board.reader_builder().create().map_err(|source| {
+                    state_error(BoardError::Reader {
+                        board: BOARD,
+                        source,
+                    })
+                })?;
                 let entry = reader
                     .entry::<ArmState>(&BLACKBOARD_KEY)
-                    .map_err(|e| format!("{arm:?} state entry: {e:?}"))?;
+                    .map_err(|source| {
+                        state_error(BoardError::ReaderEntry {
+                            board: BOARD,
+                            source,
+                        })
+                    })?;
                 return Ok(BlackboardSource {
                     entry,
                     _reader: reader,
                     _board: board,
                 });
             }
-            Err(e) => {
-                if give_up() {
-                    return Err(format!(
-                        "{arm:?} arm state: {e} (is its bilbo-arm running?)"
-                    ));
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
+            Err(e) if give_up() => return Err(state_error(BoardError::Open(e))),
+            Err(_) => std::thread::sleep(Duration::from_millis(10)),
         }
     }
 }

@@ -4,28 +4,23 @@
 use std::time::Duration;
 
 use bilbo_process::monotonic_ns;
-use bilbo_shm_types::open::{self, Blackboard};
-use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
+use bilbo_shm_types::open;
 use bilbo_shm_types::{ControlStatus, ServiceNames};
 use iceoryx2::node::Node;
-use iceoryx2::port::writer::{EntryHandleMut, Writer};
 use iceoryx2::prelude::ipc;
 
 use bilbo_control_core::{LoopStatsSnapshot, StopReason};
 use bilbo_shm_types::Arm;
 
-use crate::error::ControlError;
+use crate::error::{BoardError, ControlError};
 use crate::handoff::Shared;
 use crate::messages;
 use crate::plan_gate::GateCounts;
+use crate::shm_io::BoardWriter;
 
 /// The blackboard, its writer and the status entry (kept together: the entry lives only as
 /// long as both).
-pub struct StatusBoard {
-    _board: Blackboard<ipc::Service>,
-    _writer: Writer<ipc::Service, u32>,
-    entry: EntryHandleMut<ipc::Service, u32, ControlStatus>,
-}
+pub struct StatusBoard(BoardWriter<ControlStatus>);
 
 impl std::fmt::Debug for StatusBoard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -49,33 +44,28 @@ impl StatusBoard {
         loop {
             match Self::try_create(node, names) {
                 Ok(board) => return Ok(board),
-                Err(reason) if monotonic_ns() > deadline => {
-                    return Err(ControlError::StatusBoard { reason });
+                Err(e) if monotonic_ns() > deadline => {
+                    return Err(ControlError::StatusBoard(e));
                 }
                 Err(_) => std::thread::sleep(Duration::from_millis(10)),
             }
         }
     }
 
-    fn try_create(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<StatusBoard, String> {
-        let board = open::create_status_blackboard(node, names).map_err(|e| e.to_string())?;
-        let writer = board
-            .writer_builder()
-            .create()
-            .map_err(|e| format!("status writer: {e:?}"))?;
-        let entry = writer
-            .entry::<ControlStatus>(&BLACKBOARD_KEY)
-            .map_err(|e| format!("status entry: {e:?}"))?;
-        Ok(StatusBoard {
-            _board: board,
-            _writer: writer,
-            entry,
-        })
+    fn try_create(
+        node: &Node<ipc::Service>,
+        names: &ServiceNames,
+    ) -> Result<StatusBoard, BoardError> {
+        let board = open::create_status_blackboard(node, names)?;
+        Ok(StatusBoard(BoardWriter::attach(
+            board,
+            "status blackboard",
+        )?))
     }
 
     /// Writes `status`.
     pub fn write(&mut self, status: ControlStatus) {
-        self.entry.update_with_copy(status);
+        self.0.write(status);
     }
 }
 

@@ -12,6 +12,8 @@
 //!   suffix, labeled/unlabeled/occluded markers, frame checks, frame-number unwrapping, capture
 //!   time stamp); [`natnet_synthetic`] writes datagrams from the SDK layout for synthetic
 //!   servers.
+//! * [`NatNetSession`]: when a live source connects, sends keep-alives and gives up on a
+//!   silent server.
 //! * [`check_points`]: the checks every published frame passes (count, finite, plausible).
 //!
 //! Every file error is a [`MocapError`] naming the file, the place (line and column, or frame and
@@ -24,6 +26,7 @@ mod gaps;
 mod motive_csv;
 mod motive_table;
 mod natnet_frame;
+mod natnet_session;
 mod natnet_stream;
 pub mod natnet_synthetic;
 mod options;
@@ -38,6 +41,7 @@ pub use frame_check::{FrameDefect, FrameLimits, check_points};
 pub use gaps::{DEFAULT_MAX_GAP_FRAMES, EdgeRule, GapRule};
 pub use motive_csv::{read_motive_csv, read_motive_marker_csv};
 pub use natnet_frame::{DecodedFrame, FrameSuffix, decode_frame};
+pub use natnet_session::{NatNetSession, SessionAction, SessionCounts, SessionTiming};
 pub use natnet_stream::{
     DEFAULT_RESTART_GAP_FRAMES, Datagram, DatagramRejection, MARKER_OCCLUDED, MARKER_UNLABELED,
     MarkerSelection, NatNetStream, NatNetStreamConfig, NatNetStreamError, StreamCounts,

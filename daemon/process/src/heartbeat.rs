@@ -12,6 +12,32 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 
+/// A heartbeat could not be sent, or a peer's not watched.
+#[derive(Debug, thiserror::Error)]
+pub enum HeartbeatError {
+    /// A heartbeat service could not be opened.
+    #[error(transparent)]
+    Open(#[from] OpenError),
+    /// Sending one's own heartbeat failed.
+    #[error("heartbeat of {process}: {source}")]
+    Send {
+        /// This process.
+        process: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: iceoryx2::port::SendError,
+    },
+    /// A peer's heartbeat subscriber could not be created.
+    #[error("heartbeat subscriber of {process}: {source}")]
+    Subscriber {
+        /// The peer.
+        process: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: iceoryx2::port::subscriber::SubscriberCreateError,
+    },
+}
+
 /// Publishes this process's heartbeat.
 pub struct HeartbeatSender {
     publisher: Publisher<ipc::Service, Heartbeat, ()>,
@@ -49,18 +75,21 @@ impl HeartbeatSender {
     }
 
     /// Sends a heartbeat now with `status`.
-    pub fn send(&mut self, status: HealthStatus, now_ns: u64) -> Result<(), String> {
+    pub fn send(&mut self, status: HealthStatus, now_ns: u64) -> Result<(), HeartbeatError> {
         self.seq += 1;
         let hb = Heartbeat::new(self.process, status, self.pid, self.seq, now_ns);
         self.publisher
             .send_copy(hb)
-            .map_err(|e| format!("heartbeat of {}: {e:?}", self.process.name()))?;
+            .map_err(|source| HeartbeatError::Send {
+                process: self.process.name(),
+                source,
+            })?;
         self.last_sent_ns = Some(now_ns);
         Ok(())
     }
 
     /// Sends a heartbeat if a period has passed since the last one; true if it sent.
-    pub fn tick(&mut self, status: HealthStatus, now_ns: u64) -> Result<bool, String> {
+    pub fn tick(&mut self, status: HealthStatus, now_ns: u64) -> Result<bool, HeartbeatError> {
         match self.last_sent_ns {
             Some(t) if now_ns.saturating_sub(t) < qos::HEARTBEAT_PERIOD_NS => Ok(false),
             _ => self.send(status, now_ns).map(|()| true),
@@ -99,14 +128,16 @@ impl PeerWatch {
         node: &Node<ipc::Service>,
         names: &ServiceNames,
         peers: &[ProcessKind],
-    ) -> Result<PeerWatch, String> {
+    ) -> Result<PeerWatch, HeartbeatError> {
         let mut subscribers = Vec::new();
         for &p in peers {
-            let service = open::heartbeat(node, names, p).map_err(|e| e.to_string())?;
-            let sub = service
-                .subscriber_builder()
-                .create()
-                .map_err(|e| format!("heartbeat subscriber of {}: {e:?}", p.name()))?;
+            let service = open::heartbeat(node, names, p)?;
+            let sub = service.subscriber_builder().create().map_err(|source| {
+                HeartbeatError::Subscriber {
+                    process: p.name(),
+                    source,
+                }
+            })?;
             subscribers.push((p, sub));
         }
         Ok(PeerWatch {

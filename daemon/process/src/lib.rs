@@ -27,10 +27,10 @@ pub mod robot;
 pub mod rt;
 pub mod signals;
 
-pub use args::StackArgs;
-pub use heartbeat::{HeartbeatSender, PeerWatch};
+pub use args::{StackArgs, StackArgsError};
+pub use heartbeat::{HeartbeatError, HeartbeatSender, PeerWatch};
 pub use log_throttle::LogThrottle;
 pub use node::{NodeError, create_node};
 pub use robot::robot_model_code;
-pub use rt::{MonotonicClock, RtReport, RtSettings, monotonic_ns};
-pub use signals::Termination;
+pub use rt::{MonotonicClock, RtError, RtReport, RtSettings, monotonic_ns};
+pub use signals::{SignalError, Termination};

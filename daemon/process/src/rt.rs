@@ -97,18 +97,28 @@ fn os_error() -> String {
 /// Locks all current and future pages of the process in memory (`mlockall(MCL_CURRENT |
 /// MCL_FUTURE)`); Err says why not (needs CAP_IPC_LOCK or RLIMIT_MEMLOCK; under systemd
 /// `LimitMEMLOCK=infinity`, since iceoryx2 maps shared memory after start).
-pub fn lock_memory() -> Result<(), String> {
+pub fn lock_memory() -> Result<(), RtError> {
     // SAFETY: mlockall takes flags only and has no memory-safety preconditions.
     let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     if r == 0 {
         Ok(())
     } else {
-        Err(format!(
-            "mlockall refused ({}): pages may be swapped out or faulted in during the loop; \
-             grant CAP_IPC_LOCK or LimitMEMLOCK=infinity",
-            os_error()
-        ))
+        Err(RtError::MemoryLock(std::io::Error::last_os_error()))
     }
+}
+
+/// A real-time setting the OS refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RtError {
+    /// `mlockall` was refused.
+    #[error(
+        "mlockall refused ({0}): pages may be swapped out or faulted in during the loop; grant \
+         CAP_IPC_LOCK or LimitMEMLOCK=infinity"
+    )]
+    MemoryLock(#[source] std::io::Error),
+    /// `/dev/cpu_dma_latency` could not be opened or written.
+    #[error("/dev/cpu_dma_latency: {0} (deep CPU idle states stay allowed)")]
+    DmaLatency(#[source] std::io::Error),
 }
 
 /// Applies `settings` to the calling thread.
@@ -180,15 +190,13 @@ pub struct CpuDmaLatency {
 
 impl CpuDmaLatency {
     /// Opens and writes 0; Err says why not (usually: not root).
-    pub fn hold_zero() -> Result<CpuDmaLatency, String> {
+    pub fn hold_zero() -> Result<CpuDmaLatency, RtError> {
         let mut file = File::options()
             .write(true)
             .open("/dev/cpu_dma_latency")
-            .map_err(|e| {
-                format!("/dev/cpu_dma_latency: {e} (deep CPU idle states stay allowed)")
-            })?;
+            .map_err(RtError::DmaLatency)?;
         file.write_all(&0i32.to_ne_bytes())
-            .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+            .map_err(RtError::DmaLatency)?;
         Ok(CpuDmaLatency { _file: file })
     }
 }

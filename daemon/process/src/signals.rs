@@ -8,6 +8,17 @@ use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 
 use bilbo_control_core::TerminationSignal;
 
+/// A termination signal's handler could not be registered.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot register the handler of signal {signal}: {source}")]
+pub struct SignalError {
+    /// The signal number.
+    pub signal: i32,
+    /// The OS's error.
+    #[source]
+    pub source: std::io::Error,
+}
+
 /// Which termination signal arrived (0: none yet).
 #[derive(Debug, Clone)]
 pub struct Termination {
@@ -17,11 +28,15 @@ pub struct Termination {
 
 impl Termination {
     /// Registers SIGTERM and SIGINT.
-    pub fn register() -> Result<Termination, String> {
+    pub fn register() -> Result<Termination, SignalError> {
         let signal = Arc::new(AtomicUsize::new(0));
         for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-            signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
-                .map_err(|e| format!("cannot register the handler of signal {sig}: {e}"))?;
+            signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize).map_err(
+                |source| SignalError {
+                    signal: sig,
+                    source,
+                },
+            )?;
         }
         Ok(Termination {
             signal,

@@ -39,8 +39,12 @@ fn main() -> ExitCode {
 
 fn serve(a: &LiveArgs) -> Result<(), Failure> {
     let period = args::period(a.rate).map_err(|e| Failure::Input(e.to_string()))?;
-    let names = a.stack.names().map_err(Failure::Input)?;
-    let config = a.stack.load_config().map_err(Failure::Input)?.config;
+    let names = a.stack.names().map_err(|e| Failure::Input(e.to_string()))?;
+    let config = a
+        .stack
+        .load_config()
+        .map_err(|e| Failure::Input(e.to_string()))?
+        .config;
     let e = &config.episode;
     let targets = Targets::new(
         e.open_area_ratio,
@@ -54,7 +58,7 @@ fn serve(a: &LiveArgs) -> Result<(), Failure> {
         period,
         targets,
     };
-    let stop = Termination::register().map_err(Failure::Start)?;
+    let stop = Termination::register().map_err(|e| Failure::Start(e.to_string()))?;
     // Join the domain first: a refused user should not have opened a port to the network.
     let mut readers = run::join(&options).map_err(|e| {
         Failure::Start(if e.denied {

@@ -37,22 +37,22 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), ControlError> {
-    let setup = |what| move |reason| ControlError::Setup { what, reason };
-    let termination = Termination::register().map_err(setup("signal handlers"))?;
-    let loaded = args.stack.load_config().map_err(setup("configuration"))?;
+    let termination = Termination::register()?;
+    let loaded = args.stack.load_config()?;
     let options = DaemonOptions {
         domain: args.stack.domain.clone(),
-        names: args.stack.names().map_err(setup("--prefix"))?,
+        names: args.stack.names()?,
         config: loaded.config,
         stack_bag: args.bag.clone(),
         sim_state: args
             .sim_state
             .as_deref()
             .map(|s| {
-                InitialState::from_name(s).ok_or_else(|| format!("{s:?}: expected easy or hard"))
+                InitialState::from_name(s).ok_or_else(|| ControlError::SimState {
+                    given: s.to_owned(),
+                })
             })
-            .transpose()
-            .map_err(setup("--sim-state"))?,
+            .transpose()?,
     };
     let daemon = Daemon::start(options, termination)?;
     daemon.run()

@@ -2,8 +2,9 @@
 //! frames (unicast or multicast, as the server announces), publishes them as [`MarkerFrame`]s
 //! (source `natnet`) on `<prefix>/v1/markers`, and publishes `<prefix>/v1/heartbeat/mocap`.
 //!
-//! A thin shell around [`bilbo_mocap::NatNetStream`] (access control, decoding, marker
-//! selection, frame checks, frame numbering, time stamps — all pure and tested there):
+//! A thin shell around [`bilbo_mocap::NatNetSession`] (when to connect, keep alive, give up)
+//! and [`bilbo_mocap::NatNetStream`] (access control, decoding, marker selection, frame
+//! checks, frame numbering, time stamps) — both pure and tested there:
 //!
 //! 1. NAT_CONNECT to `--server` (command port 1510 unless given) → SERVERINFO: the bitstream
 //!    version, the clock, unicast or multicast, data port and group. No answer, or a version
@@ -26,8 +27,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use bilbo_mocap::{
-    DEFAULT_RESTART_GAP_FRAMES, Datagram, FrameLimits, MarkerSelection, NatNetStream,
-    NatNetStreamConfig,
+    DEFAULT_RESTART_GAP_FRAMES, Datagram, FrameLimits, MarkerSelection, NatNetSession,
+    NatNetStream, NatNetStreamConfig, SessionAction, SessionTiming,
 };
 use bilbo_perception::Health;
 use bilbo_process::LogThrottle;
@@ -45,12 +46,6 @@ use shell::{create_node, heartbeat_publisher, monotonic_ns};
 const COMMAND_PORT: u16 = 1510;
 /// How long one NAT_CONNECT waits for SERVERINFO.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_millis(500);
-/// Pause between two connection attempts.
-const RETRY_NS: u64 = 1_000_000_000;
-/// Unicast keep-alive period (the NatNet SDK sample client's).
-const KEEPALIVE_NS: u64 = 250_000_000;
-/// No datagram from the server for this long → reconnect.
-const RECONNECT_AFTER_NS: u64 = 2_000_000_000;
 /// Longest blocking receive, so signals and heartbeats are served in time.
 const RECEIVE_TIMEOUT: Duration = Duration::from_millis(10);
 
@@ -117,61 +112,82 @@ enum Link {
     Multicast(DataClient),
 }
 
-/// A live connection.
-struct Connection {
-    link: Link,
-    last_keepalive_ns: u64,
-    last_from_server_ns: u64,
-}
-
-impl Connection {
+impl Link {
     fn receive(&self, buf: &mut [u8]) -> io::Result<(usize, SocketAddr)> {
-        match &self.link {
+        match self {
             Link::Unicast(c) => c.recv(buf),
             Link::Multicast(d) => d.recv(buf),
         }
     }
 
-    fn keepalive(&mut self, now_ns: u64) -> io::Result<()> {
-        if let Link::Unicast(c) = &self.link
-            && now_ns.saturating_sub(self.last_keepalive_ns) >= KEEPALIVE_NS
-        {
+    fn keepalive(&self) -> io::Result<()> {
+        if let Link::Unicast(c) = self {
             c.send(&command::keepalive_datagram())?;
-            self.last_keepalive_ns = now_ns;
         }
         Ok(())
     }
 
     fn disconnect(&self) {
-        if let Link::Unicast(c) = &self.link {
+        if let Link::Unicast(c) = self {
             let _ = c.send(&command::disconnect_datagram());
         }
     }
 }
 
+/// Why a connection attempt failed (it is retried).
+#[derive(Debug, thiserror::Error)]
+enum ConnectError {
+    #[error("command socket on {interface}: {source}")]
+    CommandSocket {
+        interface: Ipv4Addr,
+        #[source]
+        source: io::Error,
+    },
+    #[error("NAT_CONNECT to {server}: {source}")]
+    Handshake {
+        server: SocketAddrV4,
+        #[source]
+        source: natnet::net::HandshakeError,
+    },
+    #[error("join multicast {group}:{port} on {interface}: {source}")]
+    Multicast {
+        group: Ipv4Addr,
+        port: u16,
+        interface: Ipv4Addr,
+        #[source]
+        source: io::Error,
+    },
+    #[error("receive timeout of the data socket: {0}")]
+    ReadTimeout(#[source] io::Error),
+    #[error(transparent)]
+    Stream(#[from] bilbo_mocap::NatNetStreamError),
+}
+
 /// NAT_CONNECT → SERVERINFO, then the data link the server announced.
-fn connect(server: SocketAddrV4, interface: Ipv4Addr) -> Result<(ServerInfo, Link), String> {
+fn connect(server: SocketAddrV4, interface: Ipv4Addr) -> Result<(ServerInfo, Link), ConnectError> {
     let mut client = CommandClient::bind(interface, server)
-        .map_err(|e| format!("command socket on {interface}: {e}"))?;
+        .map_err(|source| ConnectError::CommandSocket { interface, source })?;
     let info = client
         .connect_handshake(HANDSHAKE_TIMEOUT)
-        .map_err(|e| format!("NAT_CONNECT to {server}: {e}"))?;
+        .map_err(|source| ConnectError::Handshake { server, source })?;
     let link = if info.connection.multicast {
         let group = Ipv4Addr::from(info.connection.multicast_group);
-        let data = DataClient::bind_multicast(interface, group, info.connection.data_port)
-            .map_err(|e| {
-                format!(
-                    "join multicast {group}:{} on {interface}: {e}",
-                    info.connection.data_port
-                )
-            })?;
+        let port = info.connection.data_port;
+        let data = DataClient::bind_multicast(interface, group, port).map_err(|source| {
+            ConnectError::Multicast {
+                group,
+                port,
+                interface,
+                source,
+            }
+        })?;
         data.set_read_timeout(Some(RECEIVE_TIMEOUT))
-            .map_err(|e| e.to_string())?;
+            .map_err(ConnectError::ReadTimeout)?;
         Link::Multicast(data)
     } else {
         let raw = client.into_raw();
         raw.set_read_timeout(Some(RECEIVE_TIMEOUT))
-            .map_err(|e| e.to_string())?;
+            .map_err(ConnectError::ReadTimeout)?;
         Link::Unicast(raw)
     };
     Ok((info, link))
@@ -232,41 +248,32 @@ fn run(args: &Args) -> Result<(), String> {
         if let Some(beat) = health.poll(now) {
             heartbeat
                 .send_copy(beat)
-                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
+                .map_err(|e| format!("publish heartbeat: {e}"))?;
         }
-        if bridge.connection.is_none() {
-            if now < bridge.next_attempt_ns {
-                let _ = node.wait(RECEIVE_TIMEOUT);
-            } else {
-                bridge.try_connect(args, now);
-            }
-            continue;
-        }
-        if let Some(frame) = bridge.receive(now)? {
+        if let Some(frame) = bridge.turn(args, now)? {
             publisher
                 .send_copy(frame)
-                .map_err(|e| format!("publish frame {}: {e:?}", frame.frame_number))?;
+                .map_err(|e| format!("publish frame {}: {e}", frame.frame_number))?;
             bridge.published += 1;
             health.input(monotonic_ns());
         }
     }
-    if let Some(conn) = &bridge.connection {
-        conn.disconnect();
+    if let Some(link) = &bridge.link {
+        link.disconnect();
     }
     let _ = heartbeat.send_copy(health.stopping(monotonic_ns()));
     bridge.log_summary();
     Ok(())
 }
 
-/// The NatNet side: the connection to the server (None: to be made), the decoder of its
-/// stream, and what happened, for the summary.
+/// The NatNet side: the session's policy ([`NatNetSession`]: when to connect, keep alive,
+/// give up), the link it made (None: to be made), the decoder of its stream, and what
+/// happened, for the summary.
 struct Bridge {
     server: SocketAddrV4,
-    connection: Option<Connection>,
+    session: NatNetSession,
+    link: Option<Link>,
     stream: Option<NatNetStream>,
-    next_attempt_ns: u64,
-    connects: u64,
-    connect_failures: u64,
     published: u64,
     connect_log: LogThrottle,
     reject_log: LogThrottle,
@@ -277,11 +284,9 @@ impl Bridge {
     fn new(server: SocketAddrV4) -> Bridge {
         Bridge {
             server,
-            connection: None,
+            session: NatNetSession::new(SessionTiming::default()),
+            link: None,
             stream: None,
-            next_attempt_ns: 0,
-            connects: 0,
-            connect_failures: 0,
             published: 0,
             connect_log: LogThrottle::new(10_000_000_000),
             reject_log: LogThrottle::new(1_000_000_000),
@@ -289,37 +294,63 @@ impl Bridge {
         }
     }
 
-    /// One connection attempt; a failure is retried after [`RETRY_NS`].
+    /// Does what the session says is next: the marker frame a received datagram carried, if
+    /// it was one.
+    fn turn(&mut self, args: &Args, now: u64) -> Result<Option<MarkerFrame>, String> {
+        let server = self.server;
+        match self.session.next(now) {
+            SessionAction::Wait { .. } => std::thread::sleep(RECEIVE_TIMEOUT),
+            SessionAction::Connect => self.try_connect(args, now),
+            SessionAction::SendKeepalive => match self.link.as_ref().map(Link::keepalive) {
+                Some(Ok(())) => self.session.keepalive_sent(now),
+                Some(Err(e)) => {
+                    eprintln!("bilbo-natnet: keep-alive to {server}: {e}; reconnecting");
+                    self.drop_link(now);
+                }
+                None => self.drop_link(now),
+            },
+            SessionAction::GiveUpSilent => {
+                eprintln!("bilbo-natnet: nothing from {server} for 2 s; reconnecting");
+                if let Some(link) = self.link.take() {
+                    link.disconnect();
+                }
+            }
+            SessionAction::Receive => return self.receive(),
+        }
+        Ok(None)
+    }
+
+    fn drop_link(&mut self, now: u64) {
+        self.link = None;
+        self.session.link_failed(now);
+    }
+
+    /// One connection attempt; the session says when to retry a failure.
     fn try_connect(&mut self, args: &Args, now: u64) {
         let server = self.server;
         let stream = &mut self.stream;
         let attempt = connect(server, args.interface).and_then(|(info, link)| {
             match stream.as_mut() {
-                Some(s) => s
-                    .reconnected(info.protocol_version, info.high_res_clock_frequency)
-                    .map_err(|e| e.to_string())?,
+                Some(s) => s.reconnected(info.protocol_version, info.high_res_clock_frequency)?,
                 None => {
-                    *stream = Some(
-                        NatNetStream::new(stream_config(args, IpAddr::V4(*server.ip()), &info))
-                            .map_err(|e| e.to_string())?,
-                    )
+                    *stream = Some(NatNetStream::new(stream_config(
+                        args,
+                        IpAddr::V4(*server.ip()),
+                        &info,
+                    ))?)
                 }
             }
             Ok((info, link))
         });
         match attempt {
             Ok((info, link)) => {
-                self.connects += 1;
                 eprintln!("bilbo-natnet: connected to {}", describe(&info));
-                self.connection = Some(Connection {
-                    link,
-                    last_keepalive_ns: 0,
-                    last_from_server_ns: monotonic_ns(),
-                });
+                self.session
+                    .connected(monotonic_ns(), matches!(link, Link::Unicast(_)));
+                self.link = Some(link);
             }
             Err(e) => {
-                self.connect_failures += 1;
-                self.next_attempt_ns = monotonic_ns() + RETRY_NS;
+                self.session.connect_failed(monotonic_ns());
                 if let Some(more) = self.connect_log.allow(now) {
                     eprintln!(
                         "bilbo-natnet: {e}; retrying every second ({more} more failures since the last report)"
@@ -329,50 +360,16 @@ impl Bridge {
         }
     }
 
-    /// Keeps the connection alive and takes one datagram: the marker frame it carried, if it
-    /// was one. A dead connection is dropped (the next turn reconnects).
-    fn receive(&mut self, now: u64) -> Result<Option<MarkerFrame>, String> {
+    /// Takes one datagram: the marker frame it carried, if it was one. A failed socket drops
+    /// the link (the session reconnects).
+    fn receive(&mut self) -> Result<Option<MarkerFrame>, String> {
         let server = self.server;
-        let (Some(conn), Some(stream)) = (self.connection.as_mut(), self.stream.as_mut()) else {
-            self.connection = None;
+        let (Some(link), Some(stream)) = (self.link.as_ref(), self.stream.as_mut()) else {
+            self.drop_link(monotonic_ns());
             return Ok(None);
         };
-        if let Err(e) = conn.keepalive(now) {
-            eprintln!("bilbo-natnet: keep-alive to {server}: {e}; reconnecting");
-            self.connection = None;
-            return Ok(None);
-        }
-        let mut frame = None;
-        match conn.receive(&mut self.buf) {
-            Ok((len, from)) => {
-                let recv_ns = monotonic_ns();
-                let datagram = &self.buf[..len.min(self.buf.len())];
-                match stream.accept(datagram, from, recv_ns) {
-                    Ok(accepted) => {
-                        conn.last_from_server_ns = recv_ns;
-                        if let Datagram::Frame(f) = accepted {
-                            let msg = MarkerFrame::from_points(
-                                f.frame_number,
-                                f.t_ns,
-                                MarkerSource::NatNet,
-                                &f.points,
-                            )
-                            .map_err(|e| format!("frame {}: {e}", f.frame_number))?;
-                            frame = Some(msg);
-                        }
-                    }
-                    Err(rejection) => {
-                        if from.ip() == IpAddr::V4(*server.ip()) {
-                            conn.last_from_server_ns = recv_ns;
-                        }
-                        if let Some(more) = self.reject_log.allow(recv_ns) {
-                            eprintln!(
-                                "bilbo-natnet: {rejection} ({more} more dropped since the last report)"
-                            );
-                        }
-                    }
-                }
-            }
+        let (len, from) = match link.receive(&mut self.buf) {
+            Ok(got) => got,
             // Nothing within the receive timeout, or a signal (SIGTERM: the loop ends next turn).
             Err(e)
                 if matches!(
@@ -380,19 +377,45 @@ impl Bridge {
                     io::ErrorKind::WouldBlock
                         | io::ErrorKind::TimedOut
                         | io::ErrorKind::Interrupted
-                ) => {}
-            Err(e) => {
-                eprintln!("bilbo-natnet: receive: {e}; reconnecting");
-                self.connection = None;
+                ) =>
+            {
                 return Ok(None);
             }
+            Err(e) => {
+                eprintln!("bilbo-natnet: receive: {e}; reconnecting");
+                self.drop_link(monotonic_ns());
+                return Ok(None);
+            }
+        };
+        let recv_ns = monotonic_ns();
+        let datagram = &self.buf[..len.min(self.buf.len())];
+        match stream.accept(datagram, from, recv_ns) {
+            Ok(accepted) => {
+                self.session.heard_from_server(recv_ns);
+                let Datagram::Frame(f) = accepted else {
+                    return Ok(None);
+                };
+                let msg = MarkerFrame::from_points(
+                    f.frame_number,
+                    f.t_ns,
+                    MarkerSource::NatNet,
+                    &f.points,
+                )
+                .map_err(|e| format!("frame {}: {e}", f.frame_number))?;
+                Ok(Some(msg))
+            }
+            Err(rejection) => {
+                if from.ip() == IpAddr::V4(*server.ip()) {
+                    self.session.heard_from_server(recv_ns);
+                }
+                if let Some(more) = self.reject_log.allow(recv_ns) {
+                    eprintln!(
+                        "bilbo-natnet: {rejection} ({more} more dropped since the last report)"
+                    );
+                }
+                Ok(None)
+            }
         }
-        if monotonic_ns().saturating_sub(conn.last_from_server_ns) > RECONNECT_AFTER_NS {
-            eprintln!("bilbo-natnet: nothing from {server} for 2 s; reconnecting");
-            conn.disconnect();
-            self.connection = None;
-        }
-        Ok(frame)
     }
 
     fn log_summary(&self) {
@@ -402,7 +425,7 @@ impl Bridge {
             .map(|s| *s.counts())
             .unwrap_or_default();
         eprintln!(
-            "bilbo-natnet: terminating; published={} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={} connect_failures={}",
+            "bilbo-natnet: terminating; published={} frames={} other_messages={} foreign={} undecodable={} too_many_markers={} non_finite={} absurd_coordinate={} out_of_order={} restarts={} occluded_skipped={} precision_in_4_0={} connects={} connect_failures={} silent_disconnects={} link_failures={}",
             self.published,
             c.frames,
             c.other_messages,
@@ -415,8 +438,10 @@ impl Bridge {
             c.restarts,
             c.occluded_skipped,
             c.precision_in_4_0,
-            self.connects,
-            self.connect_failures
+            self.session.counts().connects,
+            self.session.counts().connect_failures,
+            self.session.counts().silent_disconnects,
+            self.session.counts().link_failures
         );
     }
 }

@@ -93,9 +93,9 @@ struct Done {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register()?;
-    let config = args.stack.load_config()?.config;
-    let names = args.stack.names()?;
+    let termination = Termination::register().map_err(|e| e.to_string())?;
+    let config = args.stack.load_config().map_err(|e| e.to_string())?.config;
+    let names = args.stack.names().map_err(|e| e.to_string())?;
     let source = match &args.demo {
         Some(path) => DemoSource::Motive(path.clone()),
         None => DemoSource::Synthetic,
@@ -119,7 +119,9 @@ fn run(args: &Args) -> Result<(), String> {
         .map_err(|e| format!("{e} (is another bilbo-planner running on this prefix?)"))?;
     let mut heartbeat =
         HeartbeatSender::new(&node, &names, ProcessKind::Planner).map_err(|e| e.to_string())?;
-    heartbeat.send(HealthStatus::Starting, monotonic_ns())?;
+    heartbeat
+        .send(HealthStatus::Starting, monotonic_ns())
+        .map_err(|e| e.to_string())?;
     tracing::info!(
         "serving {}, publishing {}; loading {source} (left {}, right {})",
         names.plan().as_str(),
@@ -206,7 +208,11 @@ impl Shell {
             } else {
                 HealthStatus::Starting
             };
-            if self.heartbeat.tick(status, monotonic_ns())? {
+            if self
+                .heartbeat
+                .tick(status, monotonic_ns())
+                .map_err(|e| e.to_string())?
+            {
                 // A late trajectory subscriber gets the last plan (history 1) on this call.
                 if let Err(e) = self.publisher.update_connections() {
                     tracing::warn!("trajectory publisher update_connections: {e:?}");

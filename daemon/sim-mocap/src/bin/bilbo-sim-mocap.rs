@@ -119,7 +119,7 @@ struct Ports {
 
 impl Ports {
     fn open(args: &Args) -> Result<Ports, String> {
-        let names = args.stack.names()?;
+        let names = args.stack.names().map_err(|e| e.to_string())?;
         let node = create_node(args.stack.domain.as_deref(), "bilbo-sim-mocap")
             .map_err(|e| e.to_string())?;
         let marker_service = open::markers(&node, &names).map_err(|e| e.to_string())?;
@@ -201,7 +201,7 @@ fn describe(offer: &Offer) -> String {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register()?;
+    let termination = Termination::register().map_err(|e| e.to_string())?;
     let mut source = Source::start(args)?;
     let clock = MonotonicClock;
     let mut schedule = Schedule::new(monotonic_ns(), TICK_NS).map_err(|e| e.to_string())?;
@@ -248,7 +248,7 @@ struct Source {
 impl Source {
     /// The bag and the ports, checked before anything is published.
     fn start(args: &Args) -> Result<Source, String> {
-        let config = args.stack.load_config()?.config;
+        let config = args.stack.load_config().map_err(|e| e.to_string())?.config;
         let frames = config
             .demonstration
             .frames

@@ -91,8 +91,8 @@ struct Health {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register()?;
-    let config: BilboConfig = args.stack.load_config()?.config;
+    let termination = Termination::register().map_err(|e| e.to_string())?;
+    let config: BilboConfig = args.stack.load_config().map_err(|e| e.to_string())?.config;
     let arm = match args.arm {
         Which::Left => Arm::Left,
         Which::Right => Arm::Right,
@@ -102,7 +102,7 @@ fn run(args: &Args) -> Result<(), String> {
         Arm::Left => (&config.arms.left, left),
         Arm::Right => (&config.arms.right, right),
     };
-    let names = args.stack.names()?;
+    let names = args.stack.names().map_err(|e| e.to_string())?;
     let health = Arc::new(Health::default());
     let beat = spawn_heartbeat(
         args.stack.domain.clone(),
