@@ -32,8 +32,8 @@ impl Stack {
         bilbo_process::access::check_configured_user(&loaded.config.access.user)
             .map_err(|e| Failure::Denied(format!("refused: {e}")))?;
         let node = bilbo_process::create_node(args.domain.as_deref(), "bilboctl").map_err(|e| {
-            if e.denied {
-                Failure::Denied(format!("refused: {}", e.reason))
+            if e.denied() {
+                Failure::Denied(format!("refused: {}", e.cause))
             } else {
                 Failure::Unavailable(e.to_string())
             }

@@ -30,14 +30,8 @@ pub enum ControlError {
     #[error(transparent)]
     Service(#[from] OpenError),
     /// A port (publisher, subscriber, server, client, writer) of an open service.
-    #[error("{what}: {source}")]
-    Port {
-        /// Which port.
-        what: &'static str,
-        /// iceoryx2's error.
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
-    },
+    #[error(transparent)]
+    Port(#[from] bilbo_process::PortError),
     /// The status blackboard is held by someone else.
     #[error(
         "{0} (still held open by a reader of a previous daemon, or another bilbo-control runs \

@@ -2,7 +2,7 @@
 //! `bilbo-control` opens at start and holds until it exits. (The arm threads make their own
 //! ports on their own threads: iceoryx2 ports cannot move between threads.)
 
-use bilbo_process::{HeartbeatSender, PeerWatch, create_node};
+use bilbo_process::{HeartbeatSender, PeerWatch, PortResult, create_node};
 use bilbo_shm_types::open::{self, EpisodeService, OpenError, TrajectoryService};
 use bilbo_shm_types::{
     BagMetricsMsg, EpisodeCommand, EpisodeReply, MarkerFrame, ProcessKind, ServiceNames, qos,
@@ -57,16 +57,6 @@ impl std::fmt::Debug for Ports {
     }
 }
 
-fn port<T, E: std::error::Error + Send + Sync + 'static>(
-    what: &'static str,
-    r: Result<T, E>,
-) -> Result<T, ControlError> {
-    r.map_err(|e| ControlError::Port {
-        what,
-        source: Box::new(e),
-    })
-}
-
 /// A service the daemon runs without (the planner's, perception's) and its client: each
 /// missing one is logged, and the episode runner refuses episodes with the reason.
 fn optional_client<S, C, E: std::fmt::Display>(
@@ -102,15 +92,15 @@ impl Ports {
     ) -> Result<Ports, ControlError> {
         let node = create_node(domain, "bilbo-control")?;
         let trajectory_service = open::trajectory(&node, names)?;
-        let trajectories = port(
-            "trajectory subscriber",
-            trajectory_service.subscriber_builder().create(),
-        )?;
+        let trajectories = trajectory_service
+            .subscriber_builder()
+            .create()
+            .port("trajectory subscriber")?;
         let episode_service = open::episode(&node, names)?;
-        let episode_server = port(
-            "episode server (is another bilbo-control running on this prefix?)",
-            episode_service.server_builder().create(),
-        )?;
+        let episode_server = episode_service
+            .server_builder()
+            .create()
+            .port("episode server (is another bilbo-control running on this prefix?)")?;
         let events_service = open::events(&node, names)?;
         let events = EventSink::new(open::publisher(&events_service, &qos::EVENTS)?);
         let status = StatusBoard::create(&node, names, status_wait_ms)?;

@@ -10,6 +10,7 @@
 //! - [`rt`]: the real-time side of a 1 kHz thread: CLOCK_MONOTONIC, `clock_nanosleep` with
 //!   TIMER_ABSTIME, SCHED_FIFO, `mlockall`, CPU affinity, stack prefaulting,
 //!   `/dev/cpu_dma_latency` — each granted or refused with a clear warning.
+//! - [`port_error`]: a port that could not be created or used, iceoryx2's error kept.
 //! - [`notify`]: systemd's notify protocol (sd-notify), a no-op outside systemd.
 //! - [`log`]: tracing to journald when its socket exists, to stderr otherwise.
 //! - [`log_throttle`]: a repeating complaint logged once, then once per interval with a count.
@@ -23,6 +24,7 @@ pub mod log;
 pub mod log_throttle;
 pub mod node;
 pub mod notify;
+pub mod port_error;
 pub mod robot;
 pub mod rt;
 pub mod signals;
@@ -30,7 +32,8 @@ pub mod signals;
 pub use args::{StackArgs, StackArgsError};
 pub use heartbeat::{HeartbeatError, HeartbeatSender, PeerWatch};
 pub use log_throttle::LogThrottle;
-pub use node::{NodeError, create_node};
+pub use node::{NodeError, NodeErrorCause, create_node};
+pub use port_error::{PortError, PortResult};
 pub use robot::robot_model_code;
 pub use rt::{MonotonicClock, RtError, RtReport, RtSettings, monotonic_ns};
 pub use signals::{SignalError, Termination};

@@ -61,8 +61,8 @@ fn serve(a: &LiveArgs) -> Result<(), Failure> {
     let stop = Termination::register().map_err(|e| Failure::Start(e.to_string()))?;
     // Join the domain first: a refused user should not have opened a port to the network.
     let mut readers = run::join(&options).map_err(|e| {
-        Failure::Start(if e.denied {
-            format!("refused: {}", e.reason)
+        Failure::Start(if e.denied() {
+            format!("refused: {}", e.cause)
         } else {
             e.to_string()
         })

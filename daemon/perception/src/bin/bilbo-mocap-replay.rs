@@ -22,7 +22,7 @@ use bilbo_mocap::{
     read_motive_marker_csv,
 };
 use bilbo_perception::Health;
-use bilbo_process::LogThrottle;
+use bilbo_process::{LogThrottle, PortResult};
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     Heartbeat, MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
@@ -31,7 +31,7 @@ use clap::{Parser, ValueEnum};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{PortFactory, ipc};
-use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
+use shell::{ShellError, create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The file formats the replay reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -98,7 +98,7 @@ fn ns(seconds: f64) -> u64 {
     }
 }
 
-fn format_of(path: &Path, explicit: Option<Format>) -> Result<Format, String> {
+fn format_of(path: &Path, explicit: Option<Format>) -> Result<Format, ShellError> {
     if let Some(format) = explicit {
         return Ok(format);
     }
@@ -109,29 +109,30 @@ fn format_of(path: &Path, explicit: Option<Format>) -> Result<Format, String> {
     match ext.as_deref() {
         Some("csv") => Ok(Format::Csv),
         Some("c3d") => Ok(Format::C3d),
-        _ => Err(format!(
-            "{}: cannot tell the format from the extension (expected .csv or .c3d); pass --format csv|c3d",
-            path.display()
-        )),
+        _ => Err(ShellError::Argument {
+            flag: "FILE",
+            value: path.display().to_string(),
+            expected: "cannot tell the format from the extension (expected .csv or .c3d); pass \
+                       --format csv|c3d",
+        }),
     }
 }
 
-fn read(path: &Path, format: Format) -> Result<MarkerRecording, String> {
+fn read(path: &Path, format: Format) -> Result<MarkerRecording, ShellError> {
     let options = MarkerOptions::default();
-    match format {
+    Ok(match format {
         Format::Csv => read_motive_marker_csv(path, &options),
         Format::C3d => read_c3d_markers(path, &options),
-    }
-    .map_err(|e| e.to_string())
+    }?)
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), ShellError> {
     let format = format_of(&args.file, args.format)?;
     let recording = read(&args.file, format)?;
-    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let names = ServiceNames::new(&args.prefix)?;
     let node = create_node(args.domain.as_deref())?;
-    let service = open::markers(&node, &names).map_err(|e| e.to_string())?;
-    let publisher = open::publisher(&service, &qos::MARKERS).map_err(|e| e.to_string())?;
+    let service = open::markers(&node, &names)?;
+    let publisher = open::publisher(&service, &qos::MARKERS)?;
     let mut beats = Beats {
         heartbeat: heartbeat_publisher(&node, &names, ProcessKind::Mocap)?,
         health: Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns()),
@@ -182,10 +183,11 @@ fn run(args: &Args) -> Result<(), String> {
             Stamp::Monotonic => monotonic_ns(),
         };
         let msg = MarkerFrame::from_points(frame.frame_number, t_ns, MarkerSource::Replay, &points)
-            .map_err(|e| format!("frame {}: {e}", frame.frame_number))?;
-        let reached = publisher
-            .send_copy(msg)
-            .map_err(|e| format!("publish frame {}: {e:?}", frame.frame_number))?;
+            .map_err(|source| ShellError::Frame {
+                frame: frame.frame_number,
+                source,
+            })?;
+        let reached = publisher.send_copy(msg).port("publish a marker frame")?;
         published += 1;
         delivered += u64::from(reached > 0);
         beats.health.input(monotonic_ns());
@@ -207,15 +209,11 @@ struct Beats {
 
 impl Beats {
     /// The heartbeat, when due.
-    fn beat(&mut self) -> Result<(), String> {
-        match self.health.poll(monotonic_ns()) {
-            Some(b) => self
-                .heartbeat
-                .send_copy(b)
-                .map(|_| ())
-                .map_err(|e| format!("publish heartbeat: {e:?}")),
-            None => Ok(()),
+    fn beat(&mut self) -> Result<(), ShellError> {
+        if let Some(b) = self.health.poll(monotonic_ns()) {
+            self.heartbeat.send_copy(b).port("publish heartbeat")?;
         }
+        Ok(())
     }
 
     /// The last heartbeat (best effort: the process is leaving).
@@ -234,7 +232,7 @@ fn wait_until(
     start: Instant,
     due: Duration,
     fast: bool,
-) -> Result<bool, String> {
+) -> Result<bool, ShellError> {
     loop {
         beats.beat()?;
         let now = start.elapsed();

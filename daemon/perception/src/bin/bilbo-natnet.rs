@@ -31,7 +31,7 @@ use bilbo_mocap::{
     NatNetStream, NatNetStreamConfig, SessionAction, SessionTiming,
 };
 use bilbo_perception::Health;
-use bilbo_process::LogThrottle;
+use bilbo_process::{LogThrottle, PortResult};
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
@@ -40,7 +40,7 @@ use clap::{Parser, ValueEnum};
 use natnet::ServerInfo;
 use natnet::command;
 use natnet::net::{CommandClient, DataClient, MIN_DATA_BUFFER, RawCommandClient};
-use shell::{create_node, heartbeat_publisher, monotonic_ns};
+use shell::{ShellError, create_node, heartbeat_publisher, monotonic_ns};
 
 /// NatNet's default command port.
 const COMMAND_PORT: u16 = 1510;
@@ -93,14 +93,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn parse_server(text: &str) -> Result<SocketAddrV4, String> {
+fn parse_server(text: &str) -> Result<SocketAddrV4, ShellError> {
     if let Ok(addr) = text.parse::<SocketAddrV4>() {
         return Ok(addr);
     }
     text.parse::<Ipv4Addr>()
         .map(|ip| SocketAddrV4::new(ip, COMMAND_PORT))
-        .map_err(|_| {
-            format!("--server {text:?}: expected an IPv4 address, optionally with :port (e.g. 192.168.1.10 or 192.168.1.10:1510)")
+        .map_err(|_| ShellError::Argument {
+            flag: "--server",
+            value: text.to_owned(),
+            expected: "expected an IPv4 address, optionally with :port (e.g. 192.168.1.10 or \
+                       192.168.1.10:1510)",
         })
 }
 
@@ -228,12 +231,12 @@ fn describe(info: &ServerInfo) -> String {
     )
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), ShellError> {
     let server = parse_server(&args.server)?;
-    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let names = ServiceNames::new(&args.prefix)?;
     let node = create_node(args.domain.as_deref())?;
-    let service = open::markers(&node, &names).map_err(|e| e.to_string())?;
-    let publisher = open::publisher(&service, &qos::MARKERS).map_err(|e| e.to_string())?;
+    let service = open::markers(&node, &names)?;
+    let publisher = open::publisher(&service, &qos::MARKERS)?;
     let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Mocap)?;
     eprintln!(
         "bilbo-natnet: server {server}, interface {}, markers {:?} → {}",
@@ -246,14 +249,10 @@ fn run(args: &Args) -> Result<(), String> {
     while node.wait(Duration::ZERO).is_ok() {
         let now = monotonic_ns();
         if let Some(beat) = health.poll(now) {
-            heartbeat
-                .send_copy(beat)
-                .map_err(|e| format!("publish heartbeat: {e}"))?;
+            heartbeat.send_copy(beat).port("publish heartbeat")?;
         }
         if let Some(frame) = bridge.turn(args, now)? {
-            publisher
-                .send_copy(frame)
-                .map_err(|e| format!("publish frame {}: {e}", frame.frame_number))?;
+            publisher.send_copy(frame).port("publish a marker frame")?;
             bridge.published += 1;
             health.input(monotonic_ns());
         }
@@ -296,7 +295,7 @@ impl Bridge {
 
     /// Does what the session says is next: the marker frame a received datagram carried, if
     /// it was one.
-    fn turn(&mut self, args: &Args, now: u64) -> Result<Option<MarkerFrame>, String> {
+    fn turn(&mut self, args: &Args, now: u64) -> Result<Option<MarkerFrame>, ShellError> {
         let server = self.server;
         match self.session.next(now) {
             SessionAction::Wait { .. } => std::thread::sleep(RECEIVE_TIMEOUT),
@@ -362,7 +361,7 @@ impl Bridge {
 
     /// Takes one datagram: the marker frame it carried, if it was one. A failed socket drops
     /// the link (the session reconnects).
-    fn receive(&mut self) -> Result<Option<MarkerFrame>, String> {
+    fn receive(&mut self) -> Result<Option<MarkerFrame>, ShellError> {
         let server = self.server;
         let (Some(link), Some(stream)) = (self.link.as_ref(), self.stream.as_mut()) else {
             self.drop_link(monotonic_ns());
@@ -401,7 +400,10 @@ impl Bridge {
                     MarkerSource::NatNet,
                     &f.points,
                 )
-                .map_err(|e| format!("frame {}: {e}", f.frame_number))?;
+                .map_err(|source| ShellError::Frame {
+                    frame: f.frame_number,
+                    source,
+                })?;
                 Ok(Some(msg))
             }
             Err(rejection) => {

@@ -14,7 +14,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use bilbo_perception::{Health, Perception, SettledOutcome};
-use bilbo_process::LogThrottle;
+use bilbo_process::{LogThrottle, PortResult};
 use bilbo_shm_types::{
     BagMetricsMsg, Heartbeat, MarkerFrame, ProcessKind, ServiceNames, SettledReply, SettledRequest,
     open, qos,
@@ -25,7 +25,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use shell::{create_node, heartbeat_publisher, keep_running, monotonic_ns};
+use shell::{ShellError, create_node, heartbeat_publisher, keep_running, monotonic_ns};
 
 /// The perception process: marker frames in, bag metrics and settled metrics out.
 #[derive(Debug, Parser)]
@@ -55,9 +55,9 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
+fn run(args: &Args) -> Result<(), ShellError> {
     let mut perception = load_perception(args)?;
-    let names = ServiceNames::new(&args.prefix).map_err(|e| e.to_string())?;
+    let names = ServiceNames::new(&args.prefix)?;
     let node = create_node(args.domain.as_deref())?;
     let ports = Ports::open(&node, &names)?;
     eprintln!(
@@ -75,10 +75,7 @@ fn run(args: &Args) -> Result<(), String> {
         ports.take_frames(&mut perception, &mut health, &mut rejections)?;
         settled_answered += ports.answer_settled(&perception)?;
         if let Some(beat) = health.poll(monotonic_ns()) {
-            ports
-                .heartbeat
-                .send_copy(beat)
-                .map_err(|e| format!("publish heartbeat: {e:?}"))?;
+            ports.heartbeat.send_copy(beat).port("publish heartbeat")?;
         }
         if !keep_running(&node, Duration::from_millis(1)) {
             break;
@@ -97,18 +94,17 @@ fn run(args: &Args) -> Result<(), String> {
 }
 
 /// Perception for the configured bag `--bag`.
-fn load_perception(args: &Args) -> Result<Perception, String> {
-    let loaded = bilbo_config::load(args.config.as_deref(), &[]).map_err(|e| e.to_string())?;
+fn load_perception(args: &Args) -> Result<Perception, ShellError> {
+    let loaded = bilbo_config::load(args.config.as_deref(), &[])?;
     let config = loaded.config;
-    bilbo_process::access::check_configured_user(&config.access.user).map_err(|e| e.to_string())?;
-    let bag = config.bag(&args.bag).ok_or_else(|| {
-        format!(
-            "unknown bag {:?}; known: {}",
-            args.bag,
-            config.bag_names().join(", ")
-        )
-    })?;
-    Perception::new(bag, config.perception.metrics.clone()).map_err(|e| e.to_string())
+    bilbo_process::access::check_configured_user(&config.access.user)?;
+    let bag = config
+        .bag(&args.bag)
+        .ok_or_else(|| ShellError::UnknownBag {
+            bag: args.bag.clone(),
+            known: config.bag_names().join(", "),
+        })?;
+    Ok(Perception::new(bag, config.perception.metrics.clone())?)
 }
 
 /// Perception's ports, with the services that keep them alive.
@@ -125,21 +121,20 @@ struct Ports {
 impl Ports {
     /// Publishers and the server first: once a marker source sees our subscriber, the services
     /// we offer exist.
-    fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Ports, String> {
-        let metrics_service = open::bag_metrics(node, names).map_err(|e| e.to_string())?;
-        let publisher =
-            open::publisher(&metrics_service, &qos::BAG_METRICS).map_err(|e| e.to_string())?;
+    fn open(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<Ports, ShellError> {
+        let metrics_service = open::bag_metrics(node, names)?;
+        let publisher = open::publisher(&metrics_service, &qos::BAG_METRICS)?;
         let heartbeat = heartbeat_publisher(node, names, ProcessKind::Perception)?;
-        let settled_service = open::settled(node, names).map_err(|e| e.to_string())?;
+        let settled_service = open::settled(node, names)?;
         let server = settled_service
             .server_builder()
             .create()
-            .map_err(|e| format!("settled server {}: {e:?}", names.settled().as_str()))?;
-        let marker_service = open::markers(node, names).map_err(|e| e.to_string())?;
+            .port("settled server (is another bilbo-perception running on this prefix?)")?;
+        let marker_service = open::markers(node, names)?;
         let subscriber = marker_service
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("marker subscriber: {e:?}"))?;
+            .port("marker subscriber")?;
         Ok(Ports {
             _metrics_service: metrics_service,
             publisher,
@@ -157,17 +152,11 @@ impl Ports {
         perception: &mut Perception,
         health: &mut Health,
         rejections: &mut LogThrottle,
-    ) -> Result<(), String> {
-        while let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(|e| format!("receive marker frame: {e:?}"))?
-        {
+    ) -> Result<(), ShellError> {
+        while let Some(sample) = self.subscriber.receive().port("receive marker frame")? {
             match perception.process(&sample) {
                 Ok(msg) => {
-                    self.publisher
-                        .send_copy(msg)
-                        .map_err(|e| format!("publish bag metrics: {e:?}"))?;
+                    self.publisher.send_copy(msg).port("publish bag metrics")?;
                     health.input(monotonic_ns());
                 }
                 Err(rejection) => {
@@ -183,13 +172,9 @@ impl Ports {
     }
 
     /// Every settled request waiting, answered; how many.
-    fn answer_settled(&self, perception: &Perception) -> Result<u64, String> {
+    fn answer_settled(&self, perception: &Perception) -> Result<u64, ShellError> {
         let mut answered = 0;
-        while let Some(request) = self
-            .server
-            .receive()
-            .map_err(|e| format!("receive settled request: {e:?}"))?
-        {
+        while let Some(request) = self.server.receive().port("receive settled request")? {
             let answer = perception.settled(request.payload());
             if !matches!(answer.outcome, SettledOutcome::Ready { .. }) {
                 eprintln!(
@@ -200,7 +185,7 @@ impl Ports {
             }
             // A client that gave up before the answer only loses its own reply.
             if let Err(e) = request.send_copy(answer.reply) {
-                eprintln!("bilbo-perception: settled reply not delivered: {e:?}");
+                eprintln!("bilbo-perception: settled reply not delivered: {e}");
             }
             answered += 1;
         }

@@ -31,7 +31,11 @@ use bilbo_planner_service::{
     CheckedRequest, DemoSource, PlannerService, ServeError, Task, VerifiedMotion, check_request,
     load_demonstration,
 };
-use bilbo_process::{HeartbeatSender, StackArgs, Termination, create_node, monotonic_ns, notify};
+use bilbo_process::{
+    HeartbeatError, HeartbeatSender, NodeError, PortError, PortResult, SignalError, StackArgs,
+    StackArgsError, Termination, create_node, monotonic_ns, notify,
+};
+use bilbo_shm_types::open::OpenError;
 use bilbo_shm_types::{
     BimanualSample, HealthStatus, PlanReply, PlanRequest, PlanStatus, ProcessKind, RobotModelCode,
     TrajectoryHeader, open,
@@ -92,10 +96,37 @@ struct Done {
     elapsed_ms: f64,
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register().map_err(|e| e.to_string())?;
-    let config = args.stack.load_config().map_err(|e| e.to_string())?.config;
-    let names = args.stack.names().map_err(|e| e.to_string())?;
+/// Why the planner process cannot start or has to stop.
+#[derive(Debug, thiserror::Error)]
+enum PlannerProcessError {
+    #[error(transparent)]
+    Signals(#[from] SignalError),
+    #[error(transparent)]
+    Stack(#[from] StackArgsError),
+    #[error(transparent)]
+    Node(#[from] NodeError),
+    #[error(transparent)]
+    Service(#[from] OpenError),
+    #[error(transparent)]
+    Port(#[from] PortError),
+    #[error(transparent)]
+    Heartbeat(#[from] HeartbeatError),
+    #[error("{0} (is another bilbo-planner running on this prefix?)")]
+    Publisher(#[source] OpenError),
+    #[error("cannot start the planning thread: {0}")]
+    Spawn(#[source] std::io::Error),
+    #[error("the planning thread ended unexpectedly")]
+    PlanningThreadEnded,
+    #[error("the demonstration could not be loaded: {0}")]
+    Demonstration(String),
+    #[error("the planning thread answered request {0} that was not handed to it")]
+    UnexpectedAnswer(u64),
+}
+
+fn run(args: &Args) -> Result<(), PlannerProcessError> {
+    let termination = Termination::register()?;
+    let config = args.stack.load_config()?.config;
+    let names = args.stack.names()?;
     let source = match &args.demo {
         Some(path) => DemoSource::Motive(path.clone()),
         None => DemoSource::Synthetic,
@@ -105,23 +136,17 @@ fn run(args: &Args) -> Result<(), String> {
         model_code(config.arms.right.robot),
     ];
 
-    let node =
-        create_node(args.stack.domain.as_deref(), "bilbo-planner").map_err(|e| e.to_string())?;
-    let plan_service = open::plan(&node, &names).map_err(|e| e.to_string())?;
-    let server = plan_service.server_builder().create().map_err(|e| {
-        format!(
-            "plan server {}: {e:?} (is another bilbo-planner running on this prefix?)",
-            names.plan().as_str()
-        )
-    })?;
-    let trajectory_service = open::trajectory(&node, &names).map_err(|e| e.to_string())?;
-    let publisher = open::trajectory_publisher(&trajectory_service)
-        .map_err(|e| format!("{e} (is another bilbo-planner running on this prefix?)"))?;
-    let mut heartbeat =
-        HeartbeatSender::new(&node, &names, ProcessKind::Planner).map_err(|e| e.to_string())?;
-    heartbeat
-        .send(HealthStatus::Starting, monotonic_ns())
-        .map_err(|e| e.to_string())?;
+    let node = create_node(args.stack.domain.as_deref(), "bilbo-planner")?;
+    let plan_service = open::plan(&node, &names)?;
+    let server = plan_service
+        .server_builder()
+        .create()
+        .port("plan server (is another bilbo-planner running on this prefix?)")?;
+    let trajectory_service = open::trajectory(&node, &names)?;
+    let publisher =
+        open::trajectory_publisher(&trajectory_service).map_err(PlannerProcessError::Publisher)?;
+    let mut heartbeat = HeartbeatSender::new(&node, &names, ProcessKind::Planner)?;
+    heartbeat.send(HealthStatus::Starting, monotonic_ns())?;
     tracing::info!(
         "serving {}, publishing {}; loading {source} (left {}, right {})",
         names.plan().as_str(),
@@ -136,7 +161,7 @@ fn run(args: &Args) -> Result<(), String> {
     std::thread::Builder::new()
         .name("planning".into())
         .spawn(move || planning_thread(source, worker_config, job_queue, report))
-        .map_err(|e| format!("cannot start the planning thread: {e}"))?;
+        .map_err(PlannerProcessError::Spawn)?;
 
     let mut shell = Shell {
         config,
@@ -187,7 +212,7 @@ struct Shell {
 
 impl Shell {
     /// Serves until a termination signal (Ok) or until the planner cannot work (Err).
-    fn serve_until(&mut self, termination: &Termination) -> Result<(), String> {
+    fn serve_until(&mut self, termination: &Termination) -> Result<(), PlannerProcessError> {
         loop {
             if let Some(signal) = termination.requested() {
                 tracing::info!("{} received", format!("{signal:?}").to_uppercase());
@@ -198,7 +223,7 @@ impl Shell {
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => {
                     let _ = self.heartbeat.send(HealthStatus::Fault, monotonic_ns());
-                    return Err("the planning thread ended unexpectedly".into());
+                    return Err(PlannerProcessError::PlanningThreadEnded);
                 }
             }
             self.take_requests()?;
@@ -208,20 +233,16 @@ impl Shell {
             } else {
                 HealthStatus::Starting
             };
-            if self
-                .heartbeat
-                .tick(status, monotonic_ns())
-                .map_err(|e| e.to_string())?
-            {
+            if self.heartbeat.tick(status, monotonic_ns())? {
                 // A late trajectory subscriber gets the last plan (history 1) on this call.
                 if let Err(e) = self.publisher.update_connections() {
-                    tracing::warn!("trajectory publisher update_connections: {e:?}");
+                    tracing::warn!("trajectory publisher update_connections: {e}");
                 }
             }
         }
     }
 
-    fn on_report(&mut self, report: Report) -> Result<(), String> {
+    fn on_report(&mut self, report: Report) -> Result<(), PlannerProcessError> {
         match report {
             Report::Loaded(s) => {
                 tracing::info!(
@@ -249,7 +270,7 @@ impl Shell {
                         PlanReply::failed(request.request_id, PlanStatus::PlanningFailed, &why),
                     );
                 }
-                Err(why)
+                Err(PlannerProcessError::Demonstration(e))
             }
             Report::Planned(done) => {
                 let Done {
@@ -258,10 +279,7 @@ impl Shell {
                     elapsed_ms,
                 } = *done;
                 let Some(active) = self.in_flight.take() else {
-                    return Err(format!(
-                        "the planning thread answered request {} that was not handed to it",
-                        request.request_id
-                    ));
+                    return Err(PlannerProcessError::UnexpectedAnswer(request.request_id));
                 };
                 let answer = match result {
                     Ok((motion, samples)) => self.publish(&request, &motion, &samples, elapsed_ms),
@@ -296,12 +314,12 @@ impl Shell {
         let sent = self
             .publisher
             .loan_slice_uninit(samples.len())
-            .map_err(|e| format!("loan of {} samples: {e:?}", samples.len()))
+            .map_err(|e| format!("loan of {} samples: {e}", samples.len()))
             .and_then(|mut loan| {
                 *loan.user_header_mut() = header;
                 loan.write_from_fn(|i| samples[i])
                     .send()
-                    .map_err(|e| format!("send: {e:?}"))
+                    .map_err(|e| format!("send: {e}"))
             });
         match sent {
             Ok(subscribers) => {
@@ -334,12 +352,8 @@ impl Shell {
     }
 
     /// Takes every request that arrived: invalid ones are answered now, valid ones queued.
-    fn take_requests(&mut self) -> Result<(), String> {
-        while let Some(active) = self
-            .server
-            .receive()
-            .map_err(|e| format!("plan request receive: {e:?}"))?
-        {
+    fn take_requests(&mut self) -> Result<(), PlannerProcessError> {
+        while let Some(active) = self.server.receive().port("plan request receive")? {
             let request = *active.payload();
             match check_request(&request, &self.config) {
                 Ok(checked) => {
@@ -368,7 +382,7 @@ impl Shell {
     }
 
     /// Hands the oldest queued request whose client still waits to the planning thread.
-    fn dispatch(&mut self) -> Result<(), String> {
+    fn dispatch(&mut self) -> Result<(), PlannerProcessError> {
         if !self.ready || self.in_flight.is_some() {
             return Ok(());
         }
@@ -382,7 +396,7 @@ impl Shell {
             }
             self.jobs
                 .send(request)
-                .map_err(|_| "the planning thread ended unexpectedly".to_owned())?;
+                .map_err(|_| PlannerProcessError::PlanningThreadEnded)?;
             self.in_flight = Some(active);
             break;
         }
@@ -392,7 +406,7 @@ impl Shell {
 
 fn reply(active: &Active, reply: PlanReply) {
     if let Err(e) = active.send_copy(reply) {
-        tracing::warn!("reply to request {} not delivered: {e:?}", reply.request_id);
+        tracing::warn!("reply to request {} not delivered: {e}", reply.request_id);
     }
 }
 

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use bilbo_control_core::{Schedule, wait_for_next_tick};
 use bilbo_process::monotonic_ns;
 use bilbo_process::{
-    HeartbeatSender, LogThrottle, MonotonicClock, StackArgs, Termination, create_node,
+    HeartbeatSender, LogThrottle, MonotonicClock, PortResult, StackArgs, Termination, create_node,
 };
 use bilbo_shm_types::open::{self, Blackboard};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
@@ -118,19 +118,16 @@ struct Ports {
 }
 
 impl Ports {
-    fn open(args: &Args) -> Result<Ports, String> {
-        let names = args.stack.names().map_err(|e| e.to_string())?;
-        let node = create_node(args.stack.domain.as_deref(), "bilbo-sim-mocap")
-            .map_err(|e| e.to_string())?;
-        let marker_service = open::markers(&node, &names).map_err(|e| e.to_string())?;
-        let markers = open::publisher(&marker_service, &qos::MARKERS).map_err(|e| e.to_string())?;
-        let events = open::events(&node, &names)
-            .map_err(|e| e.to_string())?
+    fn open(args: &Args) -> Result<Ports, SimMocapProcessError> {
+        let names = args.stack.names()?;
+        let node = create_node(args.stack.domain.as_deref(), "bilbo-sim-mocap")?;
+        let marker_service = open::markers(&node, &names)?;
+        let markers = open::publisher(&marker_service, &qos::MARKERS)?;
+        let events = open::events(&node, &names)?
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("subscriber of {}: {e:?}", names.events().as_str()))?;
-        let heartbeat =
-            HeartbeatSender::new(&node, &names, ProcessKind::Mocap).map_err(|e| e.to_string())?;
+            .port("episode events subscriber")?;
+        let heartbeat = HeartbeatSender::new(&node, &names, ProcessKind::Mocap)?;
         Ok(Ports {
             node,
             names,
@@ -200,11 +197,34 @@ fn describe(offer: &Offer) -> String {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register().map_err(|e| e.to_string())?;
+/// Why the simulated mocap source cannot start.
+#[derive(Debug, thiserror::Error)]
+enum SimMocapProcessError {
+    #[error(transparent)]
+    Signals(#[from] bilbo_process::SignalError),
+    #[error(transparent)]
+    Stack(#[from] bilbo_process::StackArgsError),
+    #[error(transparent)]
+    Node(#[from] bilbo_process::NodeError),
+    #[error(transparent)]
+    Service(#[from] bilbo_shm_types::open::OpenError),
+    #[error(transparent)]
+    Port(#[from] bilbo_process::PortError),
+    #[error(transparent)]
+    Heartbeat(#[from] bilbo_process::HeartbeatError),
+    #[error("configuration demonstration.frames: {0}")]
+    Frames(#[source] bilbo_demonstration::DemonstrationError),
+    #[error(transparent)]
+    Bag(#[from] bilbo_sim_mocap::SimMocapError),
+    #[error(transparent)]
+    Schedule(#[from] bilbo_control_core::ScheduleError),
+}
+
+fn run(args: &Args) -> Result<(), SimMocapProcessError> {
+    let termination = Termination::register()?;
     let mut source = Source::start(args)?;
     let clock = MonotonicClock;
-    let mut schedule = Schedule::new(monotonic_ns(), TICK_NS).map_err(|e| e.to_string())?;
+    let mut schedule = Schedule::new(monotonic_ns(), TICK_NS)?;
     while termination.requested().is_none() {
         let wake = wait_for_next_tick(&clock, &mut schedule);
         if wake.tick % RETRY_TICKS == 0 {
@@ -247,21 +267,21 @@ struct Source {
 
 impl Source {
     /// The bag and the ports, checked before anything is published.
-    fn start(args: &Args) -> Result<Source, String> {
-        let config = args.stack.load_config().map_err(|e| e.to_string())?.config;
+    fn start(args: &Args) -> Result<Source, SimMocapProcessError> {
+        let config = args.stack.load_config()?.config;
         let frames = config
             .demonstration
             .frames
             .resolve()
-            .map_err(|e| format!("configuration demonstration.frames: {e}"))?;
+            .map_err(SimMocapProcessError::Frames)?;
         let initial = match args.state {
             State::Easy => InitialState::Easy,
             State::Hard => InitialState::Hard,
         };
-        let setup = BagSetup::new(&args.bag, initial, args.seed).map_err(|e| e.to_string())?;
+        let setup = BagSetup::new(&args.bag, initial, args.seed)?;
         // Checked before any port is opened; started on the loop's grid below.
-        FrameClock::new(args.rate_hz, 0).map_err(|e| e.to_string())?;
-        let sim = SimMocap::new(setup, frames, monotonic_ns()).map_err(|e| e.to_string())?;
+        FrameClock::new(args.rate_hz, 0)?;
+        let sim = SimMocap::new(setup, frames, monotonic_ns())?;
         let ports = Ports::open(args)?;
         tracing::warn!(
             "SIMULATED BAG — bag {} ({} state, seed {}) is a SURROGATE MODEL, NOT A PHYSICS \
@@ -276,8 +296,7 @@ impl Source {
         Ok(Source {
             sim,
             ports,
-            frame_clock: FrameClock::new(args.rate_hz, monotonic_ns())
-                .map_err(|e| e.to_string())?,
+            frame_clock: FrameClock::new(args.rate_hz, monotonic_ns())?,
             complaints: Complaints::new(),
             counts: Counts::default(),
             last_status: None,

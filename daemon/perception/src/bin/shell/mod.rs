@@ -20,18 +20,16 @@ pub fn monotonic_ns() -> u64 {
 ///
 /// iceoryx2's own SIGTERM/SIGINT handling stays on: the loops poll `node.wait`, which returns
 /// an error once a termination signal arrived, and the process then shuts down in order.
-pub fn create_node(domain: Option<&str>) -> Result<Node<ipc::Service>, String> {
-    bilbo_process::access::before_node(domain).map_err(|e| e.to_string())?;
+pub fn create_node(domain: Option<&str>) -> Result<Node<ipc::Service>, ShellError> {
+    bilbo_process::access::before_node(domain)?;
     let mut builder = NodeBuilder::new();
     let config;
     if let Some(prefix) = domain {
-        config = domain_config(prefix).map_err(|e| e.to_string())?;
+        config = domain_config(prefix)?;
         builder = builder.config(&config);
     }
-    let node = builder
-        .create::<ipc::Service>()
-        .map_err(|e| format!("iceoryx2 node: {e:?}"))?;
-    bilbo_process::access::after_node(domain).map_err(|e| e.to_string())?;
+    let node = builder.create::<ipc::Service>()?;
+    bilbo_process::access::after_node(domain)?;
     Ok(node)
 }
 
@@ -50,7 +48,67 @@ pub fn heartbeat_publisher(
     node: &Node<ipc::Service>,
     names: &ServiceNames,
     process: ProcessKind,
-) -> Result<Publisher<ipc::Service, Heartbeat, ()>, String> {
-    let service = open::heartbeat(node, names, process).map_err(|e| e.to_string())?;
-    open::publisher(&service, &qos::HEARTBEAT).map_err(|e| e.to_string())
+) -> Result<Publisher<ipc::Service, Heartbeat, ()>, ShellError> {
+    let service = open::heartbeat(node, names, process)?;
+    Ok(open::publisher(&service, &qos::HEARTBEAT)?)
+}
+
+/// Why a perception-side process cannot start or has to stop. Each binary uses the variants
+/// it meets.
+#[derive(Debug, thiserror::Error)]
+pub enum ShellError {
+    /// `--prefix` breaks the naming rules.
+    #[error("--prefix: {0}")]
+    Prefix(#[from] bilbo_shm_types::services::PrefixError),
+    /// `--domain` breaks the naming rules.
+    #[error("--domain: {0}")]
+    Domain(#[from] bilbo_shm_types::domain::DomainError),
+    /// This user may not join the stack.
+    #[error(transparent)]
+    Access(#[from] bilbo_process::access::AccessError),
+    /// iceoryx2 refused the node.
+    #[error("iceoryx2 node: {0}")]
+    Node(#[from] iceoryx2::node::NodeCreationFailure),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Service(#[from] bilbo_shm_types::open::OpenError),
+    /// A port could not be created or used.
+    #[error(transparent)]
+    Port(#[from] bilbo_process::PortError),
+    /// The configuration does not load.
+    #[error(transparent)]
+    Config(#[from] bilbo_config::ConfigError),
+    /// `--bag` names no configured bag.
+    #[error("unknown bag {bag:?}; known: {known}")]
+    UnknownBag {
+        /// What was given.
+        bag: String,
+        /// The configured bags.
+        known: String,
+    },
+    /// The metric pipeline refuses the bag or its settings.
+    #[error(transparent)]
+    Metrics(#[from] bilbo_metrics::MetricsError),
+    /// A recording could not be read.
+    #[error(transparent)]
+    Recording(#[from] bilbo_mocap::MocapError),
+    /// A command-line value.
+    #[error("{flag} {value:?}: {expected}")]
+    Argument {
+        /// The flag.
+        flag: &'static str,
+        /// What was given.
+        value: String,
+        /// What is accepted.
+        expected: &'static str,
+    },
+    /// A frame has more markers than the wire carries.
+    #[error("frame {frame}: {source}")]
+    Frame {
+        /// Its number.
+        frame: u64,
+        /// Why.
+        #[source]
+        source: bilbo_shm_types::markers::TooManyMarkers,
+    },
 }
