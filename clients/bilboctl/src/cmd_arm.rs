@@ -7,10 +7,14 @@
 //!   model needs, the robot's mode, its error flags by Franka's names, and its joint positions
 //!   against the configured limits.
 //! - `recover`: Franka's `automatic_error_recovery` after a reflex, then the state again.
+//! - `move-to-start`: a slow joint move from where the robot is commanded to the episode's
+//!   start pose (`arms.<arm>.start_q`), verified against the arm's limits before its first
+//!   sample and streamed one sample per robot cycle through bilbo-arm's driver; without
+//!   `--yes` it only says what it would do.
 
 use std::process::ExitCode;
 
-use bilbo_arm::{ArmState, FrankaConfig, FrankaRobot};
+use bilbo_arm::{ArmDriver, ArmMode, ArmState, DriverSetpoint, FrankaConfig, FrankaRobot};
 use bilbo_config::{ArmBackendKind, ArmConfig, BilboConfig, JointLimits, RealtimePolicy};
 use clap::{Args, Subcommand, ValueEnum};
 
@@ -30,6 +34,27 @@ enum ArmCommand {
     Check(ArmSelect),
     /// Run Franka's automatic error recovery on each `franka` arm in error.
     Recover(ArmSelect),
+    /// Move each `franka` arm slowly to the episode's start pose (`arms.<arm>.start_q`): a
+    /// joint move verified against the arm's limits before it starts. Without `--yes` it
+    /// prints the move and does not move.
+    MoveToStart(MoveArgs),
+}
+
+/// `bilboctl arm move-to-start`.
+#[derive(Debug, Args)]
+struct MoveArgs {
+    #[command(flatten)]
+    select: ArmSelect,
+    /// The share of the arm's velocity, acceleration and jerk limits the move may use at its
+    /// peak (0 < f <= 0.5).
+    #[arg(long, default_value_t = 0.1)]
+    speed_fraction: f64,
+    /// The shortest the move may take (s).
+    #[arg(long, default_value_t = 3.0)]
+    min_duration: f64,
+    /// Really move the robot (keep the user stop at hand).
+    #[arg(long)]
+    yes: bool,
 }
 
 /// Which arms, and the configuration that says where they are.
@@ -54,6 +79,7 @@ pub fn run(args: ArmArgs) -> Result<ExitCode, Failure> {
     let (select, recover) = match &args.command {
         ArmCommand::Check(s) => (s, false),
         ArmCommand::Recover(s) => (s, true),
+        ArmCommand::MoveToStart(m) => return move_to_start(m),
     };
     let config: BilboConfig =
         bilbo_config::load(select.config.config.as_deref(), &select.config.set)?.config;
@@ -169,4 +195,194 @@ fn report(name: &str, state: &ArmState, limits: &JointLimits) {
             limits.q_max[j - 1]
         );
     }
+}
+
+/// Runs `bilboctl arm move-to-start`: exit 0 when every selected `franka` arm is at its start
+/// pose (or, without `--yes`, would be moved there by a verified move), 1 when a robot refused
+/// or a move does not verify, 3 when one cannot be reached.
+fn move_to_start(args: &MoveArgs) -> Result<ExitCode, Failure> {
+    if !(args.speed_fraction > 0.0 && args.speed_fraction <= 0.5) {
+        return Err(Failure::Input(format!(
+            "--speed-fraction {} must be in (0, 0.5]",
+            args.speed_fraction
+        )));
+    }
+    if !(args.min_duration.is_finite() && args.min_duration >= 0.5) {
+        return Err(Failure::Input(format!(
+            "--min-duration {} must be at least 0.5 s",
+            args.min_duration
+        )));
+    }
+    let select = &args.select;
+    let config: BilboConfig =
+        bilbo_config::load(select.config.config.as_deref(), &select.config.set)?.config;
+    let (left_limits, right_limits) = config.arm_limits();
+    let arms = [
+        ("left", Which::Left, &config.arms.left, left_limits),
+        ("right", Which::Right, &config.arms.right, right_limits),
+    ];
+    for (name, which, arm, limits) in &arms {
+        let (name, arm, limits) = (*name, *arm, limits);
+        if select.arm.is_some_and(|a| a != *which) {
+            continue;
+        }
+        if arm.backend != ArmBackendKind::Franka {
+            println!("{name}: `sim` backend (arms.{name}.backend): no robot to move");
+            continue;
+        }
+        let robot = connect(name, arm)?;
+        let state = read(name, &robot)?;
+        report(name, &state, limits);
+        if state.errors.any() {
+            return Err(Failure::Negative(format!(
+                "{name} arm is in error: recover it first (`bilboctl arm recover --arm {name}`)"
+            )));
+        }
+        if let Some((j, v)) = outside_limits(&state, limits) {
+            return Err(Failure::Negative(format!(
+                "{name}: joint {j} at {v:.4} rad is outside the limits: move it inside by hand \
+                 (guiding mode) first"
+            )));
+        }
+        let motion = slow_move(&state.q_d, &arm.start_q, limits, args);
+        let duration = motion.len().saturating_sub(1) as f64 * bilbo_trajectory::DT;
+        let check = bilbo_trajectory::verify(
+            &motion,
+            limits,
+            bilbo_trajectory::RestTolerance::default(),
+            Some(&state.q_d),
+        );
+        if let Some(v) = &check.first_violation {
+            return Err(Failure::Negative(format!(
+                "{name}: the move to the start pose does not verify against the {} limits: {v}",
+                limits.name
+            )));
+        }
+        let peaks = &check.peaks;
+        println!(
+            "{name}: a {duration:.1} s joint move to the start pose {}, verified against the {} \
+             limits (peak share of the limits: velocity {:.3}, acceleration {:.3}, jerk {:.3})",
+            fmt_q(&arm.start_q),
+            limits.name,
+            peaks.velocity.iter().copied().fold(0.0, f64::max),
+            peaks.acceleration.iter().copied().fold(0.0, f64::max),
+            peaks.jerk.iter().copied().fold(0.0, f64::max)
+        );
+        if !args.yes {
+            println!("{name}: not moved (add --yes to move it)");
+            continue;
+        }
+        stream(name, &robot, &motion)?;
+        let after = read(name, &robot)?;
+        report(name, &after, limits);
+        let off = (0..after.q_d.len())
+            .map(|j| (after.q_d[j] - arm.start_q[j]).abs())
+            .fold(0.0, f64::max);
+        println!("{name}: at the start pose (commanded position off by {off:.1e} rad)");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Connects to one arm's robot.
+fn connect(name: &str, arm: &ArmConfig) -> Result<FrankaRobot, Failure> {
+    let mut fc = FrankaConfig::new(arm.address.clone(), arm.robot);
+    fc.realtime = match arm.realtime {
+        RealtimePolicy::Enforce => franka::RealtimeConfig::Enforce,
+        RealtimePolicy::Ignore => franka::RealtimeConfig::Ignore,
+    };
+    FrankaRobot::connect(&fc).map_err(|e| {
+        Failure::Unavailable(format!(
+            "{name} arm ({} at {}): {e}",
+            arm.robot, arm.address
+        ))
+    })
+}
+
+/// A quintic (rest to rest) from `from` to `to`, slow enough that every joint's peak
+/// velocity, acceleration and jerk stay within `speed_fraction` of `limits`' and no shorter
+/// than `min_duration`; sampled at 1 ms.
+fn slow_move(
+    from: &bilbo_trajectory::Joints,
+    to: &bilbo_trajectory::Joints,
+    limits: &JointLimits,
+    args: &MoveArgs,
+) -> Vec<bilbo_trajectory::Joints> {
+    let f = args.speed_fraction;
+    // A quintic over distance d in time T peaks at 1.875 d/T, 5.774 d/T² and 60 d/T³.
+    let mut duration = args.min_duration;
+    for j in 0..from.len() {
+        let d = (to[j] - from[j]).abs();
+        duration = duration
+            .max(1.875 * d / (f * limits.dq_max[j]))
+            .max((5.774 * d / (f * limits.ddq_max[j])).sqrt())
+            .max((60.0 * d / (f * limits.dddq_max[j])).cbrt());
+    }
+    let n = (duration / bilbo_trajectory::DT).ceil() as usize;
+    (0..=n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            let b = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+            let mut q = *from;
+            for j in 0..q.len() {
+                q[j] = from[j] + (to[j] - from[j]) * b;
+            }
+            q
+        })
+        .collect()
+}
+
+/// Streams `motion` to the robot one sample per robot cycle, then ends the motion.
+fn stream(
+    name: &str,
+    robot: &FrankaRobot,
+    motion: &[bilbo_trajectory::Joints],
+) -> Result<(), Failure> {
+    let mut driver = robot.driver();
+    let io = |e: bilbo_arm::ArmError| Failure::Unavailable(format!("{name} arm: {e}"));
+    let mut last_tick = None;
+    let mut lost = 0u64;
+    for (k, q) in motion.iter().enumerate() {
+        let state = driver.read_state().map_err(io)?;
+        if state.mode == ArmMode::Error || state.errors.any() {
+            let errors: Vec<&str> = state.errors.names().collect();
+            return Err(Failure::Negative(format!(
+                "{name} arm stopped the move at sample {k} of {}: {} (recover with `bilboctl \
+                 arm recover --arm {name}`)",
+                motion.len(),
+                errors.join(", ")
+            )));
+        }
+        if let Some(t) = last_tick
+            && state.tick > t + 1
+        {
+            lost += state.tick - t - 1;
+        }
+        if state.mode == ArmMode::Moving {
+            last_tick = Some(state.tick);
+        }
+        driver
+            .command(Some(&DriverSetpoint::hold(k as u64 + 1, 0, *q)))
+            .map_err(io)?;
+    }
+    driver.finish_motion().map_err(io)?;
+    let state = driver.read_state().map_err(io)?;
+    if state.errors.any() {
+        let errors: Vec<&str> = state.errors.names().collect();
+        return Err(Failure::Negative(format!(
+            "{name} arm: the move ended in error: {}",
+            errors.join(", ")
+        )));
+    }
+    if lost > 0 {
+        println!(
+            "{name}: {lost} robot cycle(s) passed without a command (the robot extrapolated \
+             them; on a slow move that is harmless, on a PREEMPT_RT PC it should not happen)"
+        );
+    }
+    Ok(())
+}
+
+fn fmt_q(q: &bilbo_trajectory::Joints) -> String {
+    let q: Vec<String> = q.iter().map(|v| format!("{v:.4}")).collect();
+    format!("[{}] rad", q.join(", "))
 }

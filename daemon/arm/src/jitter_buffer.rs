@@ -73,8 +73,15 @@ pub struct JitterBuffer {
     len: usize,
     /// Late setpoints in a row.
     late_streak: u32,
+    /// The last [`RECENT`] setpoints that fell due, consumed or passed over, oldest first: what
+    /// a robot that extrapolated over the passed-over ones was meant to get
+    /// ([`crate::rejoin`]).
+    recent: [Option<DriverSetpoint>; RECENT],
     stats: JitterStats,
 }
+
+/// How many of the setpoints that fell due last [`JitterBuffer::recent_due`] keeps.
+pub const RECENT: usize = 4;
 
 /// Late setpoints in a row (with the buffer empty) after which the stream is re-pinned.
 pub const RESYNC_AFTER: u32 = 3;
@@ -94,6 +101,7 @@ impl JitterBuffer {
             newest: None,
             len: 0,
             late_streak: 0,
+            recent: [None; RECENT],
             stats: JitterStats::default(),
         })
     }
@@ -224,14 +232,18 @@ impl JitterBuffer {
         let skipped_from = next.max(due.saturating_sub(cap));
         for s in skipped_from..due {
             let slot = &mut self.slots[(s % cap) as usize];
-            if slot.is_some_and(|sp| sp.seq == s) {
+            let passed = slot.filter(|sp| sp.seq == s);
+            if passed.is_some() {
                 *slot = None;
                 self.len -= 1;
+            }
+            if due - s <= RECENT as u64 {
+                self.remember(passed);
             }
         }
         self.next_due = Some(due + 1);
         let slot = &mut self.slots[(due % cap) as usize];
-        match slot {
+        let out = match slot {
             Some(sp) if sp.seq == due => {
                 let sp = *sp;
                 *slot = None;
@@ -243,7 +255,28 @@ impl JitterBuffer {
                 self.stats.missed += 1;
                 None
             }
-        }
+        };
+        self.remember(out);
+        out
+    }
+
+    fn remember(&mut self, sp: Option<DriverSetpoint>) {
+        self.recent.rotate_left(1);
+        self.recent[RECENT - 1] = sp;
+    }
+
+    /// Setpoint `seq` if it was one of the last [`RECENT`] to fall due (handed out or passed
+    /// over because its tick was skipped) and had arrived by then.
+    pub fn recent_due(&self, seq: u64) -> Option<&DriverSetpoint> {
+        self.recent.iter().flatten().find(|sp| sp.seq == seq)
+    }
+
+    /// Setpoint `seq` if it waits in the buffer (not yet due).
+    pub fn peek(&self, seq: u64) -> Option<&DriverSetpoint> {
+        let cap = self.slots.len() as u64;
+        self.slots[(seq % cap) as usize]
+            .as_ref()
+            .filter(|sp| sp.seq == seq && self.next_due.is_none_or(|d| seq >= d))
     }
 
     /// Forgets the stream (contents and anchor), keeping the counters: call it when a motion
@@ -256,6 +289,7 @@ impl JitterBuffer {
         self.next_due = None;
         self.newest = None;
         self.len = 0;
+        self.recent = [None; RECENT];
     }
 }
 
@@ -375,6 +409,28 @@ mod tests {
         assert_eq!(b.push(sp(4)), PushOutcome::Accepted);
         assert_eq!(b.push(sp(5)), PushOutcome::Accepted);
         assert_eq!(b.fill(), 3, "3, 4, 5");
+    }
+
+    #[test]
+    fn the_setpoints_passed_over_are_remembered_and_the_waiting_ones_can_be_seen() {
+        let mut b = JitterBuffer::new(16, 1).unwrap();
+        for s in 0..10 {
+            b.push(sp(s));
+        }
+        assert!(b.pop_for_tick(0).is_none());
+        assert_eq!(b.pop_for_tick(1).map(|s| s.seq), Some(0));
+        // Ticks 2..=6 skipped: seqs 1..=5 passed over, 6 handed out.
+        assert_eq!(b.pop_for_tick(7).map(|s| s.seq), Some(6));
+        assert!(b.recent_due(2).is_none(), "only the last RECENT");
+        for s in 3..=6 {
+            assert_eq!(b.recent_due(s).map(|x| x.seq), Some(s));
+        }
+        assert_eq!(b.peek(7).map(|x| x.seq), Some(7));
+        assert_eq!(b.peek(9).map(|x| x.seq), Some(9));
+        assert!(b.peek(10).is_none(), "not arrived");
+        assert!(b.peek(5).is_none(), "passed over");
+        b.reset();
+        assert!(b.recent_due(6).is_none());
     }
 
     #[test]

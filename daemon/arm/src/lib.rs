@@ -10,6 +10,8 @@
 //! - [`franka_backend`]: a real FER or FR3 over FCI with franka-rs; [`franka_convert`] holds
 //!   the pure translations of its types.
 //! - [`driver`]: the trait, and the sim as one of its implementations.
+//! - [`rejoin`]: the verified way back onto the trajectory after robot cycles without a
+//!   command.
 //! - [`intake`]: from latest-value blackboard reads back to the writer's complete, ordered
 //!   stream (stream start, rebuilding from the history, rebasing, silence); [`recovery`]:
 //!   when a new stream may clear an error the lost one caused; [`wire`]: the translations to
@@ -25,6 +27,7 @@ pub mod franka_convert;
 pub mod intake;
 pub mod jitter_buffer;
 pub mod recovery;
+pub mod rejoin;
 pub mod setpoint;
 pub mod sim;
 pub mod state;
@@ -38,6 +41,7 @@ pub use franka_convert::ReportedVelocityLimits;
 pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};
 pub use jitter_buffer::{JitterBuffer, JitterStats, PushOutcome};
 pub use recovery::StreamRecovery;
+pub use rejoin::{Rejoin, RejoinOutcome, RejoinStats, RobotHistory};
 pub use setpoint::{DriverSetpoint, SeqGate};
 pub use sim::{SimConfig, SimStats, SimulatedArm};
 pub use state::{ArmMode, ArmState, COMMUNICATION_CONSTRAINTS_VIOLATION, ErrorFlags, Fault};

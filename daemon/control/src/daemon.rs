@@ -489,7 +489,7 @@ impl Daemon {
         let _ = self.supervisor.update(&inputs);
         self.request_stop();
         if first {
-            self.fault(&format!("stopping both arms: {reason}"), now);
+            self.fault(&crate::events::stop_text(&reason), now);
         }
     }
 
@@ -540,7 +540,7 @@ impl Daemon {
                 .store(true, Ordering::Relaxed);
             if was.is_none() {
                 self.supervisor.stop_requested();
-                let msg = format!("stopping both arms: {reason}");
+                let msg = crate::events::stop_text(&reason);
                 self.fault(&msg, now);
                 self.abort_episode(&msg, now);
             }

@@ -1,11 +1,30 @@
 //! The episode-events publisher: one sequence number for every event the daemon publishes,
 //! whoever in it publishes.
 
-use bilbo_shm_types::{BagMetricsMsg, EpisodeEvent, EpisodeStage, EventKind};
+use bilbo_control_core::StopReason;
+use bilbo_shm_types::{ArmErrorFlags, BagMetricsMsg, EpisodeEvent, EpisodeStage, EventKind};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::ipc;
 
 use crate::messages;
+
+/// The fault text of a stop of both arms: the supervisor's reason, with an arm's error flags
+/// named as Franka names them (libfranka's order, [`ArmErrorFlags`]) before the number, e.g.
+/// `stopping both arms: left arm reports errors: joint_velocity_violation,
+/// joint_motion_generator_velocity_limits_violation (flags 0x2008)`. Flags no name covers are
+/// left to the number.
+pub fn stop_text(reason: &StopReason) -> String {
+    match reason {
+        StopReason::ArmError { arm, flags } => match ArmErrorFlags::from_bits(*flags) {
+            Some(named) if *flags != 0 => format!(
+                "stopping both arms: {arm} arm reports errors: {} (flags {flags:#x})",
+                named.names().collect::<Vec<_>>().join(", ")
+            ),
+            _ => format!("stopping both arms: {reason}"),
+        },
+        _ => format!("stopping both arms: {reason}"),
+    }
+}
 
 /// Where an event belongs: which episode, in which stage, after how many actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,5 +96,42 @@ impl EventSink {
         let _ = iceoryx2::port::update_connections::UpdateConnections::update_connections(
             &self.publisher,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bilbo_control_core::ArmSide;
+
+    #[test]
+    fn an_arm_error_is_named_as_franka_names_it_and_keeps_its_flags() {
+        let text = stop_text(&StopReason::ArmError {
+            arm: ArmSide::Left,
+            flags: 0x2008,
+        });
+        assert_eq!(
+            text,
+            "stopping both arms: left arm reports errors: joint_velocity_violation, \
+             joint_motion_generator_velocity_limits_violation (flags 0x2008)"
+        );
+        let cc = ArmErrorFlags::from_bits(1 << 25).unwrap();
+        let text = stop_text(&StopReason::ArmError {
+            arm: ArmSide::Right,
+            flags: cc.bits(),
+        });
+        assert!(
+            text.contains("right arm reports errors: communication_constraints_violation"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn other_reasons_read_as_before() {
+        let reason = StopReason::ArmError {
+            arm: ArmSide::Left,
+            flags: 0,
+        };
+        assert_eq!(stop_text(&reason), format!("stopping both arms: {reason}"));
     }
 }

@@ -133,6 +133,10 @@ pub struct Ended {
     /// Each arm process's `--record-commanded` (what its robot was commanded, cycle by
     /// cycle), per arm, in the same order as `records`.
     pub commanded: [Vec<Vec<CommandedSetpoint>>; 2],
+    /// Each arm process's rejoins after robot cycles without a command (franka backend;
+    /// `bilbo-arm --record-commanded`'s `.rejoins.csv`, empty where there is none), in the same
+    /// order as `commanded`.
+    pub rejoins: [Vec<Vec<crate::commanded::RejoinRecord>>; 2],
     /// Arm processes that were killed (no record).
     pub killed_arms: [usize; 2],
     /// Every recording in the recordings directory, read back, oldest episode first.
@@ -621,6 +625,7 @@ impl FullStack {
         }
         let mut records = [Vec::new(), Vec::new()];
         let mut commanded = [Vec::new(), Vec::new()];
+        let mut rejoins = [Vec::new(), Vec::new()];
         let mut killed_arms = [0, 0];
         for (p, _, path) in &self.arm_records {
             let k = usize::from(*p == Peer::ArmRight);
@@ -633,7 +638,9 @@ impl FullStack {
                     .and_then(|n| n.to_str())
                     .expect("a record file name")
                     .replacen("record_", "commanded_", 1);
-                commanded[k].push(read_commanded_record(&path.with_file_name(name)));
+                let commanded_path = path.with_file_name(name);
+                rejoins[k].push(crate::commanded::read_rejoins(&commanded_path));
+                commanded[k].push(read_commanded_record(&commanded_path));
             }
         }
         let recordings = self
@@ -653,6 +660,7 @@ impl FullStack {
             Ended {
                 records,
                 commanded,
+                rejoins,
                 killed_arms,
                 recordings,
             },

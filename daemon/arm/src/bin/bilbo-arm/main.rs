@@ -14,8 +14,8 @@ use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::time::Duration;
 
 use bilbo_arm::{
-    ArmDriver, IntakeSettings, IntakeStep, JitterBuffer, SetpointIntake, SimConfig, SimDriver,
-    StreamRecovery, wire,
+    ArmDriver, IntakeSettings, IntakeStep, JitterBuffer, Rejoin, RejoinOutcome, RobotHistory,
+    SetpointIntake, SimConfig, SimDriver, StreamRecovery, wire,
 };
 use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
 use bilbo_control_core::{Schedule, wait_for_next_tick};
@@ -62,7 +62,12 @@ struct Args {
     #[arg(long, default_value_t = 20)]
     lost_packet_limit: u32,
     /// Write every setpoint given to the driver — what the robot was commanded, cycle by cycle
-    /// (as CSV: seq,tick,q1..q7; `seq` in the daemon's numbering) — to this file at exit.
+    /// (as CSV: seq,tick,q1..q7; `seq` in the daemon's numbering) — to this file at exit. With
+    /// the franka backend, every rejoin after robot cycles without a command (see
+    /// `bilbo_arm::rejoin`) goes to the same name with the extension `rejoins.csv`
+    /// (seq,tick,missed,window,outcome: the first sample of the join, the robot cycles without
+    /// a command before it, the samples sent corrected, 0 verified / 1 no history / 2 not
+    /// verified).
     #[arg(long, value_name = "FILE")]
     record_commanded: Option<std::path::PathBuf>,
     /// Capacity of the `--record` and `--record-commanded` buffers (setpoints).
@@ -199,6 +204,9 @@ type StateEnds = (
     iceoryx2::port::writer::EntryHandleMut<ipc::Service, u32, bilbo_shm_types::ArmState>,
 );
 
+/// How many rejoins `--record-commanded` keeps.
+const REJOIN_RECORDS: usize = 100_000;
+
 /// How long a restarted arm waits for the state blackboard of a predecessor to be released.
 const STATE_BLACKBOARD_WAIT: Duration = Duration::from_secs(5);
 
@@ -260,6 +268,11 @@ type SetpointEnds = (
 /// the position.
 type Commanded = (u64, u64, bilbo_shm_types::Joints);
 
+/// One rejoin: the seq (daemon's numbering) of its first sample, the arm's cycle, the robot
+/// cycles without a command before it, the samples corrected, the outcome (0 verified, 1 no
+/// history, 2 not verified).
+type RejoinRecord = (u64, u64, u64, u64, u8);
+
 /// The arm's ports and buffers.
 struct ArmProcess<'a> {
     arm: Arm,
@@ -276,6 +289,13 @@ struct ArmProcess<'a> {
     record: Option<(std::path::PathBuf, Vec<JointSetpoint>)>,
     /// `--record-commanded`: every setpoint given to the driver.
     commanded: Option<(std::path::PathBuf, Vec<Commanded>)>,
+    /// The rejoins, next to `--record-commanded`.
+    rejoins: Option<(std::path::PathBuf, Vec<RejoinRecord>)>,
+    /// The verified way back onto the trajectory after robot cycles without a command (the
+    /// franka backend only: the simulated arm runs every cycle it owes, see [`Self::run`]).
+    rejoin: Option<Rejoin>,
+    /// The arm's cycle of the last setpoint given to the driver.
+    last_sent_tick: Option<u64>,
     _limits: &'a JointLimits,
 }
 
@@ -317,6 +337,18 @@ impl<'a> ArmProcess<'a> {
                 .record_commanded
                 .clone()
                 .map(|p| (p, Vec::with_capacity(args.record_capacity))),
+            rejoins: args
+                .record_commanded
+                .as_ref()
+                .filter(|_| backend == ArmBackend::Franka)
+                .map(|p| {
+                    (
+                        p.with_extension("rejoins.csv"),
+                        Vec::with_capacity(REJOIN_RECORDS),
+                    )
+                }),
+            rejoin: (backend == ArmBackend::Franka).then(|| Rejoin::new(limits)),
+            last_sent_tick: None,
             _limits: limits,
         })
     }
@@ -336,6 +368,9 @@ impl<'a> ArmProcess<'a> {
             return false;
         };
         self.jitter.reset();
+        if let Some(r) = &mut self.rejoin {
+            r.clear();
+        }
         self.setpoint_in = Some((board, reader, entry));
         true
     }
@@ -356,10 +391,14 @@ impl<'a> ArmProcess<'a> {
         let waiting = self.jitter.fill();
         let jitter = &mut self.jitter;
         let record = &mut self.record;
+        let rejoin = &mut self.rejoin;
         let step = intake.read(tick, &sp, waiting, |h| {
             if h.starts_stream {
                 // Whatever waits of the old stream (a restarted writer's) is void.
                 jitter.reset();
+                if let Some(r) = rejoin {
+                    r.clear();
+                }
             }
             if let Some((_, buf)) = record
                 && buf.len() < buf.capacity()
@@ -395,6 +434,9 @@ impl<'a> ArmProcess<'a> {
                 }
                 self.setpoint_in = None;
                 self.jitter.reset();
+                if let Some(r) = &mut self.rejoin {
+                    r.clear();
+                }
             }
             IntakeStep::Nothing | IntakeStep::Taken(_) => {}
         }
@@ -423,18 +465,58 @@ impl<'a> ArmProcess<'a> {
     }
 
     /// One robot cycle's command: the setpoint due at `tick` from the jitter buffer (or
-    /// nothing: the robot extrapolates and counts a lost packet).
+    /// nothing: the robot extrapolates and counts a lost packet). After robot cycles without a
+    /// command during a motion (the loop was late, or nothing was due), the franka backend's
+    /// command rejoins the verified trajectory from the robot's extrapolation (`state`'s
+    /// commanded history; see [`bilbo_arm::rejoin`]).
     fn command<D: ArmDriver>(
         &mut self,
         driver: &mut D,
         tick: u64,
-        mode: bilbo_arm::ArmMode,
+        state: &bilbo_arm::ArmState,
         intake: &SetpointIntake,
         recovery: &mut StreamRecovery,
     ) -> Result<(), String> {
-        let due = self.jitter.pop_for_tick(tick);
-        if let Some(sp) = &due {
-            recovery.executed(intake.generation(), mode);
+        let mut due = self.jitter.pop_for_tick(tick);
+        if let Some(sp) = &mut due {
+            recovery.executed(intake.generation(), state.mode);
+            if let Some(rejoin) = &mut self.rejoin {
+                if state.mode == bilbo_arm::ArmMode::Moving
+                    && let Some(last) = self.last_sent_tick
+                    && tick > last + 1
+                {
+                    let history = RobotHistory {
+                        q: state.q_d,
+                        dq: state.dq_d,
+                        ddq: state.ddq_d,
+                    };
+                    let jitter = &self.jitter;
+                    let outcome = rejoin.plan(&history, tick - last - 1, sp.seq, |seq| {
+                        jitter
+                            .recent_due(seq)
+                            .or_else(|| jitter.peek(seq))
+                            .map(|s| s.q)
+                    });
+                    if let Some((_, buf)) = &mut self.rejoins
+                        && buf.len() < buf.capacity()
+                    {
+                        let (window, code) = match outcome {
+                            RejoinOutcome::Verified { window } => (window, 0),
+                            RejoinOutcome::NoHistory => (0, 1),
+                            RejoinOutcome::Unverified => (0, 2),
+                        };
+                        buf.push((
+                            intake.stream_seq(sp.seq),
+                            tick,
+                            tick - last - 1,
+                            window,
+                            code,
+                        ));
+                    }
+                }
+                rejoin.apply(sp.seq, &mut sp.q);
+            }
+            self.last_sent_tick = Some(tick);
             if let Some((_, buf)) = &mut self.commanded
                 && buf.len() < buf.capacity()
             {
@@ -490,7 +572,7 @@ impl<'a> ArmProcess<'a> {
                     let state = driver
                         .read_state()
                         .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
-                    self.command(driver, skipped, state.mode, &intake, &mut recovery)?;
+                    self.command(driver, skipped, &state, &intake, &mut recovery)?;
                 }
                 tick = wake.tick;
                 driver
@@ -521,7 +603,7 @@ impl<'a> ArmProcess<'a> {
             }
             seq += 1;
             self.publish_state(&state, seq, &intake, health, &mut faulted);
-            self.command(driver, tick, state.mode, &intake, &mut recovery)?;
+            self.command(driver, tick, &state, &intake, &mut recovery)?;
         }
         self.finish(&intake)
     }
@@ -545,7 +627,8 @@ impl<'a> ArmProcess<'a> {
         if state.errors.any() && !*faulted {
             *faulted = true;
             tracing::error!(
-                "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, intake {:?}",
+                "{} arm stopped: {} (violation {:?}); jitter buffer {:?}, fill {}, intake {:?}, \
+                 rejoins {:?}",
                 self.arm.name(),
                 state.errors.names().collect::<Vec<_>>().join(", "),
                 state
@@ -555,7 +638,8 @@ impl<'a> ArmProcess<'a> {
                     .map(|v| v.to_string()),
                 self.jitter.stats(),
                 self.jitter.fill(),
-                intake.counters()
+                intake.counters(),
+                self.rejoin.as_ref().map(Rejoin::stats)
             );
         }
         *faulted &= state.errors.any();
@@ -568,16 +652,21 @@ impl<'a> ArmProcess<'a> {
     /// The last line and the `--record` / `--record-commanded` files.
     fn finish(&self, intake: &SetpointIntake) -> Result<(), String> {
         tracing::info!(
-            "{} arm: terminating (intake {:?}; jitter buffer {:?})",
+            "{} arm: terminating (intake {:?}; jitter buffer {:?}; rejoins {:?})",
             self.arm.name(),
             intake.counters(),
-            self.jitter.stats()
+            self.jitter.stats(),
+            self.rejoin.as_ref().map(Rejoin::stats)
         );
         if let Some((path, buf)) = &self.record {
             write_record(path, buf).map_err(|e| format!("--record {}: {e}", path.display()))?;
         }
         if let Some((path, buf)) = &self.commanded {
             write_commanded(path, buf)
+                .map_err(|e| format!("--record-commanded {}: {e}", path.display()))?;
+        }
+        if let Some((path, buf)) = &self.rejoins {
+            write_rejoins(path, buf)
                 .map_err(|e| format!("--record-commanded {}: {e}", path.display()))?;
         }
         Ok(())
@@ -595,6 +684,17 @@ fn write_commanded(path: &std::path::Path, commanded: &[Commanded]) -> std::io::
             write!(out, ",{v:?}")?;
         }
         writeln!(out)?;
+    }
+    out.flush()
+}
+
+/// Writes the rejoins next to the `--record-commanded` CSV.
+fn write_rejoins(path: &std::path::Path, rejoins: &[RejoinRecord]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "seq,tick,missed,window,outcome")?;
+    for (seq, tick, missed, window, outcome) in rejoins {
+        writeln!(out, "{seq},{tick},{missed},{window},{outcome}")?;
     }
     out.flush()
 }
