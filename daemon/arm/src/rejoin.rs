@@ -194,7 +194,7 @@ impl Rejoin {
         for (i, r) in robot.iter().enumerate() {
             let Some(s) = first_seq
                 .checked_sub(3 - i as u64)
-                .and_then(|seq| sample(seq))
+                .and_then(&sample)
             else {
                 self.stats.no_history += 1;
                 return RejoinOutcome::NoHistory;
