@@ -275,10 +275,10 @@ fn move_to_start(args: &MoveArgs) -> Result<ExitCode, Failure> {
         stream(name, &robot, &motion)?;
         let after = read(name, &robot)?;
         report(name, &after, limits);
-        let off = (0..after.q_d.len())
-            .map(|j| (after.q_d[j] - arm.start_q[j]).abs())
+        let off = (0..after.q.len())
+            .map(|j| (after.q[j] - arm.start_q[j]).abs())
             .fold(0.0, f64::max);
-        println!("{name}: at the start pose (commanded position off by {off:.1e} rad)");
+        println!("{name}: at the start pose (measured position off by at most {off:.1e} rad)");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -192,10 +192,7 @@ impl Rejoin {
         let robot = history.positions();
         let mut past = [[0.0; 3]; JOINTS];
         for (i, r) in robot.iter().enumerate() {
-            let Some(s) = first_seq
-                .checked_sub(3 - i as u64)
-                .and_then(&sample)
-            else {
+            let Some(s) = first_seq.checked_sub(3 - i as u64).and_then(&sample) else {
                 self.stats.no_history += 1;
                 return RejoinOutcome::NoHistory;
             };

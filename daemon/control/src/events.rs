@@ -8,21 +8,25 @@ use iceoryx2::prelude::ipc;
 
 use crate::messages;
 
-/// The fault text of a stop of both arms: the supervisor's reason, with an arm's error flags
-/// named as Franka names them (libfranka's order, [`ArmErrorFlags`]) before the number, e.g.
-/// `stopping both arms: left arm reports errors: joint_velocity_violation,
-/// joint_motion_generator_velocity_limits_violation (flags 0x2008)`. Flags no name covers are
-/// left to the number.
+/// The fault text of a stop of both arms: `stopping both arms: ` and [`reason_text`].
 pub fn stop_text(reason: &StopReason) -> String {
+    format!("stopping both arms: {}", reason_text(reason))
+}
+
+/// The supervisor's reason for a stop, with an arm's error flags named as Franka names them
+/// (libfranka's order, [`ArmErrorFlags`]) before the number, e.g. `left arm reports errors:
+/// joint_velocity_violation, joint_motion_generator_velocity_limits_violation (flags 0x2008)`.
+/// Flags no name covers are left to the number.
+pub fn reason_text(reason: &StopReason) -> String {
     match reason {
         StopReason::ArmError { arm, flags } => match ArmErrorFlags::from_bits(*flags) {
             Some(named) if *flags != 0 => format!(
-                "stopping both arms: {arm} arm reports errors: {} (flags {flags:#x})",
+                "{arm} arm reports errors: {} (flags {flags:#x})",
                 named.names().collect::<Vec<_>>().join(", ")
             ),
-            _ => format!("stopping both arms: {reason}"),
+            _ => reason.to_string(),
         },
-        _ => format!("stopping both arms: {reason}"),
+        _ => reason.to_string(),
     }
 }
 

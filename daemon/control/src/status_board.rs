@@ -159,7 +159,7 @@ impl StatusReporter {
             messages::arm_status(&shared.arms[1], self.stats[1].as_ref()),
         ];
         let fault = match latched {
-            Some(r) => format!("latched: {r}"),
+            Some(r) => format!("latched: {}", crate::events::reason_text(&r)),
             None => self.last_fault.clone(),
         };
         messages::control_status(

@@ -585,3 +585,71 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
     check_sent(&stream, &fr3_limits().1, "right (sim), as commanded").unwrap();
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
+
+/// Both arms on their own franka-sim, through `bilboctl demo` as an operator would run it: the
+/// whole BILBO episode ends succeeded, and neither simulator refused a command or lost a
+/// cycle's worth of patience (no reflex, no lost-cycles abort). The two robots' clocks are two
+/// Python processes' paces on this shared machine, so the arms' plans drift apart by design
+/// and the divergence bound is widened (see `docs/robot-clock.md`, "Two arms, two clocks").
+#[test]
+fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
+    let Some(setup) = franka_sim::setup("both_arms_on_franka_sim_demo") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let sims = ["left", "right"]
+        .map(|a| FrankaSim::start(&setup, &dir.path().join(format!("franka-sim-{a}.log"))));
+    let mut sets: Vec<String> = Vec::new();
+    for (arm, sim) in ["left", "right"].iter().zip(&sims) {
+        sets.extend([
+            format!("arms.{arm}.robot=fr3"),
+            format!("arms.{arm}.backend=franka"),
+            format!("arms.{arm}.address={}", sim.address()),
+            format!("arms.{arm}.realtime=ignore"),
+        ]);
+    }
+    sets.extend(
+        [
+            "control.max_index_divergence=100000",
+            MARKER_AGE,
+            SETTLED_TIMEOUT,
+            PEER_AGES[1],
+            PEER_AGES[3],
+        ]
+        .map(str::to_owned),
+    );
+    let out = dir.path().join("demo");
+    let mut demo = std::process::Command::new(bilbo_harness::bin_path("bilboctl"));
+    demo.arg("demo").arg("--out").arg(&out);
+    for kv in &sets {
+        demo.args(["--set", kv]);
+    }
+    let result = demo.output().unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&result.stdout),
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let logs: Vec<String> = sims.iter().map(FrankaSim::log_text).collect();
+    for (arm, log) in ["left", "right"].iter().zip(&logs) {
+        eprintln!("franka-sim ({arm}): {}", franka_sim::SimPace::of(log));
+    }
+    assert!(
+        result.status.success(),
+        "bilboctl demo did not succeed:\n{text}\nfranka-sim left:\n{}\nfranka-sim right:\n{}",
+        logs[0],
+        logs[1]
+    );
+    assert!(text.contains("succeeded"), "{text}");
+    for (arm, log) in ["left", "right"].iter().zip(&logs) {
+        let complaints = simulator_complaints(log);
+        assert!(
+            complaints.is_empty(),
+            "franka-sim ({arm}) complained:\n{}",
+            complaints.join("\n")
+        );
+    }
+    eprintln!("{}", text.lines().last().unwrap_or(""));
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
