@@ -591,7 +591,13 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 /// cycle's worth of patience (no reflex, no lost-cycles abort). The two robots' clocks are two
 /// Python processes' paces on this shared machine, so the arms' plans drift apart by design
 /// and the divergence bound is widened (see `docs/robot-clock.md`, "Two arms, two clocks").
+// Not reliable on this 2-core machine: in 3 of 3 runs (2026-12-23, at limits.margin 0.98, 0.9
+// and 0.6) one of the two simulators, each at about half a core (physics at 0.46-0.56 of real
+// time against 340-410 states/s), stopped the motion on its safety check of the *measured*
+// joint velocity (joint_velocity_violation alone: J2 -2.75, J6 -3.94 and -3.88, J3 2.81 rad/s
+// against 2.62-3.69), never on a commanded-motion check. See docs/real-arm.md.
 #[test]
+#[ignore = "two franka-sims on 2 cores: the simulated joints overshoot (docs/real-arm.md)"]
 fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
     let Some(setup) = franka_sim::setup("both_arms_on_franka_sim_demo") else {
         return;
@@ -650,6 +656,50 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
             complaints.join("\n")
         );
     }
+    for rec in std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+    {
+        let rec = bilbo_recording::read_recording(&rec).unwrap();
+        for (plan, max, at) in divergence(&rec.setpoints) {
+            eprintln!(
+                "divergence between the arms on plan {plan}: at most {max} samples (left at \
+                 sample {at})"
+            );
+        }
+    }
     eprintln!("{}", text.lines().last().unwrap_or(""));
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// Per plan both arms streamed: the largest difference between the arms' samples at the
+/// moments the left arm's setpoints were written (the right arm's latest sample of the plan
+/// by then), and the left arm's sample where it was largest.
+fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64, i64, u32)> {
+    let mut plans: Vec<u64> = setpoints[0]
+        .iter()
+        .map(|s| s.plan_id)
+        .filter(|&p| p != 0)
+        .collect();
+    plans.dedup();
+    plans
+        .into_iter()
+        .filter_map(|plan| {
+            let right: Vec<_> = setpoints[1].iter().filter(|s| s.plan_id == plan).collect();
+            let mut best: Option<(i64, u32)> = None;
+            for l in setpoints[0].iter().filter(|s| s.plan_id == plan) {
+                let k = right.partition_point(|r| r.t_ns <= l.t_ns);
+                let Some(r) = k.checked_sub(1).map(|k| right[k]) else {
+                    continue;
+                };
+                let d = (i64::from(l.sample) - i64::from(r.sample)).abs();
+                if best.is_none_or(|(b, _)| d > b) {
+                    best = Some((d, l.sample));
+                }
+            }
+            best.map(|(d, at)| (plan, d, at))
+        })
+        .collect()
 }
