@@ -1,10 +1,13 @@
 //! The 1 kHz path allocates nothing: `JitterBuffer::push`/`pop_for_tick`, `SimulatedArm::step`
-//! (including a fault, recovery and a restart) and the `SimDriver` cycle, counted by a global
-//! allocator wrapper on this test's thread.
+//! (including a fault, recovery and a restart), the `SimDriver` cycle, and the rejoin after
+//! missed robot cycles (`Rejoin::plan`/`apply`, with the jitter buffer's `recent_due`/`peek`),
+//! counted by a global allocator wrapper on this test's thread.
 
 mod common;
 
-use bilbo_arm::{ArmDriver, ArmMode, JitterBuffer, SimConfig, SimDriver, SimulatedArm};
+use bilbo_arm::{
+    ArmDriver, ArmMode, JitterBuffer, Rejoin, RobotHistory, SimConfig, SimDriver, SimulatedArm,
+};
 use bilbo_config::RobotModel;
 use bilbo_testdata::{CountingAllocator, allocations_in};
 use common::{HOME, min_jerk, sp, with_hold};
@@ -76,4 +79,51 @@ fn the_tick_path_allocates_nothing() {
         d.finish_motion().expect("finish");
     });
     assert_eq!(n, 0);
+}
+
+#[test]
+fn the_rejoin_after_missed_cycles_allocates_nothing() {
+    let fr3 = RobotModel::Fr3.limits();
+    let traj = min_jerk(5, 0.4, 0.6, HOME);
+    let mut arm = SimulatedArm::new(&fr3, HOME, SimConfig::default()).unwrap();
+    let mut buf = JitterBuffer::new(128, 50).unwrap();
+    let mut rejoin = Rejoin::new(&fr3);
+    let mut planned = 0u64;
+    let n = allocations_in(|| {
+        let mut state = arm.current_state();
+        let mut last_sent: Option<u64> = None;
+        for (k, q) in traj.iter().enumerate() {
+            let t = k as u64;
+            buf.push(sp(t, *q));
+            let due = buf.pop_for_tick(t);
+            if t % 150 == 120 {
+                // A missed robot cycle: nothing sent, the robot extrapolates.
+                state = arm.step(t, None);
+                continue;
+            }
+            let Some(mut d) = due else {
+                state = arm.step(t, None);
+                continue;
+            };
+            if let Some(last) = last_sent
+                && t > last + 1
+            {
+                let h = RobotHistory {
+                    q: state.q_d,
+                    dq: state.dq_d,
+                    ddq: state.ddq_d,
+                };
+                let b = &buf;
+                let _ = rejoin.plan(&h, t - last - 1, d.seq, |s| {
+                    b.recent_due(s).or_else(|| b.peek(s)).map(|x| x.q)
+                });
+                planned += 1;
+            }
+            rejoin.apply(d.seq, &mut d.q);
+            state = arm.step(t, Some(&d));
+            last_sent = Some(t);
+        }
+    });
+    assert!(planned > 0, "the rejoin ran");
+    assert_eq!(n, 0, "allocations over {planned} rejoins");
 }
