@@ -591,8 +591,8 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 /// cycle's worth of patience (no reflex, no lost-cycles abort). The two robots' clocks are two
 /// Python processes' paces on this shared machine, so the arms' plans drift apart by design
 /// and the divergence bound is widened (see `docs/robot-clock.md`, "Two arms, two clocks").
-// Not reliable on this 2-core machine: in 3 of 3 runs (2026-12-23, at limits.margin 0.98, 0.9
-// and 0.6) one of the two simulators, each at about half a core (physics at 0.46-0.56 of real
+// Not reliable on this 2-core machine: in 4 of 4 runs (2026-12-23, at limits.margin 0.98, 0.9,
+// 0.6 and 0.6) one of the two simulators, each at about half a core (physics at 0.46-0.56 of real
 // time against 340-410 states/s), stopped the motion on its safety check of the *measured*
 // joint velocity (joint_velocity_violation alone: J2 -2.75, J6 -3.94 and -3.88, J3 2.81 rad/s
 // against 2.62-3.69), never on a commanded-motion check. See docs/real-arm.md.
