@@ -13,21 +13,26 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::time::Duration;
 
+use bilbo_arm::ArmError;
 use bilbo_arm::{
     ArmDriver, IntakeSettings, IntakeStep, JitterBuffer, Rejoin, RejoinOutcome, RobotHistory,
     SetpointIntake, SimConfig, SimDriver, StreamRecovery, wire,
 };
 use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
-use bilbo_control_core::{Schedule, wait_for_next_tick};
+use bilbo_control_core::{Schedule, ScheduleError, wait_for_next_tick};
 use bilbo_process::rt::{self, MonotonicClock, RtSettings};
-use bilbo_process::{HeartbeatSender, StackArgs, Termination, create_node, monotonic_ns};
-use bilbo_shm_types::open;
+use bilbo_process::{
+    HeartbeatSender, NodeError, SignalError, StackArgs, StackArgsError, Termination, create_node,
+    monotonic_ns,
+};
+use bilbo_shm_types::open::{self, OpenError};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
     Arm, ArmBackend, HealthStatus, JointSetpoint, ProcessKind, RobotModelCode, ServiceNames,
 };
 use clap::{Parser, ValueEnum};
 use iceoryx2::port::reader::EntryHandle;
+use iceoryx2::port::writer::{EntryHandleMutError, WriterCreateError};
 use iceoryx2::prelude::ipc;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -95,9 +100,76 @@ struct Health {
     state: AtomicU8,
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let termination = Termination::register().map_err(|e| e.to_string())?;
-    let config: BilboConfig = args.stack.load_config().map_err(|e| e.to_string())?.config;
+/// Why the arm process cannot start or has to stop.
+#[derive(Debug, thiserror::Error)]
+enum ArmProcessError {
+    #[error(transparent)]
+    Signals(#[from] SignalError),
+    #[error(transparent)]
+    Stack(#[from] StackArgsError),
+    #[error(transparent)]
+    Node(#[from] NodeError),
+    /// The driver (simulated or franka) refused or failed.
+    #[error("{arm} arm: {source}")]
+    Arm {
+        arm: &'static str,
+        #[source]
+        source: Box<ArmError>,
+    },
+    #[error("{arm} arm (franka at {address}): {source}")]
+    Connect {
+        arm: &'static str,
+        address: String,
+        #[source]
+        source: Box<ArmError>,
+    },
+    #[error("cannot spawn the heartbeat thread: {0}")]
+    Spawn(#[source] std::io::Error),
+    #[error("{arm} arm state blackboard: cannot create ({create}) nor open ({open})")]
+    StateBoard {
+        arm: &'static str,
+        create: Box<OpenError>,
+        #[source]
+        open: Box<OpenError>,
+    },
+    #[error("{arm} arm state writer: {source} (is another bilbo-arm --arm {arm} running?)")]
+    StateWriter {
+        arm: &'static str,
+        #[source]
+        source: WriterCreateError,
+    },
+    #[error(
+        "{arm} arm state entry: {source} (a killed bilbo-arm --arm {arm} still holds it; it is \
+         released once every reader lets go of the blackboard: restart bilbo-control and the \
+         mocap source)"
+    )]
+    StateEntry {
+        arm: &'static str,
+        #[source]
+        source: EntryHandleMutError,
+    },
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    #[error("{flag} {}: {source}", path.display())]
+    Record {
+        flag: &'static str,
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `.map_err(arm_error(arm))`: a driver error, named by its arm.
+fn arm_error(arm: Arm) -> impl Fn(ArmError) -> ArmProcessError {
+    move |source| ArmProcessError::Arm {
+        arm: arm.name(),
+        source: Box::new(source),
+    }
+}
+
+fn run(args: &Args) -> Result<(), ArmProcessError> {
+    let termination = Termination::register()?;
+    let config: BilboConfig = args.stack.load_config()?.config;
     let arm = match args.arm {
         Which::Left => Arm::Left,
         Which::Right => Arm::Right,
@@ -107,7 +179,7 @@ fn run(args: &Args) -> Result<(), String> {
         Arm::Left => (&config.arms.left, left),
         Arm::Right => (&config.arms.right, right),
     };
-    let names = args.stack.names().map_err(|e| e.to_string())?;
+    let names = args.stack.names()?;
     let health = Arc::new(Health::default());
     let beat = spawn_heartbeat(
         args.stack.domain.clone(),
@@ -123,8 +195,8 @@ fn run(args: &Args) -> Result<(), String> {
                 lost_packet_limit: args.lost_packet_limit,
                 ..SimConfig::default()
             };
-            let mut driver = SimDriver::new(&limits, arm_config.start_q, sim)
-                .map_err(|e| format!("{} arm (sim): {e}", arm.name()))?;
+            let mut driver =
+                SimDriver::new(&limits, arm_config.start_q, sim).map_err(arm_error(arm))?;
             let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Sim, &limits)?;
             let period_ns = sim_period_ns(arm_config.sim_clock_rate);
             loop_.run(&mut driver, Some(period_ns), &termination, &health)
@@ -135,8 +207,12 @@ fn run(args: &Args) -> Result<(), String> {
                 RealtimePolicy::Enforce => franka::RealtimeConfig::Enforce,
                 RealtimePolicy::Ignore => franka::RealtimeConfig::Ignore,
             };
-            let robot = bilbo_arm::FrankaRobot::connect(&fc).map_err(|e| {
-                format!("{} arm (franka at {}): {e}", arm.name(), arm_config.address)
+            let robot = bilbo_arm::FrankaRobot::connect(&fc).map_err(|source| {
+                ArmProcessError::Connect {
+                    arm: arm.name(),
+                    address: arm_config.address.clone(),
+                    source: Box::new(source),
+                }
             })?;
             let mut driver = robot.driver();
             let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Franka, &limits)?;
@@ -160,7 +236,7 @@ fn spawn_heartbeat(
     arm: Arm,
     health: Arc<Health>,
     termination: Termination,
-) -> Result<std::thread::JoinHandle<()>, String> {
+) -> Result<std::thread::JoinHandle<()>, ArmProcessError> {
     let kind = match arm {
         Arm::Left => ProcessKind::ArmLeft,
         Arm::Right => ProcessKind::ArmRight,
@@ -194,7 +270,7 @@ fn spawn_heartbeat(
             }
             let _ = sender.send(HealthStatus::Stopping, monotonic_ns());
         })
-        .map_err(|e| format!("cannot spawn the heartbeat thread: {e}"))
+        .map_err(ArmProcessError::Spawn)
 }
 
 /// The arm-state blackboard's writer side (kept together: the entry lives as long as its port).
@@ -218,35 +294,34 @@ fn state_blackboard(
     node: &iceoryx2::node::Node<ipc::Service>,
     names: &ServiceNames,
     arm: Arm,
-) -> Result<StateEnds, String> {
+) -> Result<StateEnds, ArmProcessError> {
     let started = std::time::Instant::now();
     loop {
         let board = match open::create_arm_state_blackboard(node, names, arm) {
             Ok(b) => b,
             Err(create) => open::open_arm_state_blackboard(node, names, arm).map_err(|open| {
-                format!(
-                    "{} arm state blackboard: cannot create ({create}) nor open ({open})",
-                    arm.name()
-                )
+                ArmProcessError::StateBoard {
+                    arm: arm.name(),
+                    create: Box::new(create),
+                    open: Box::new(open),
+                }
             })?,
         };
-        let writer = board.writer_builder().create().map_err(|e| {
-            format!(
-                "{} arm state writer: {e:?} (is another bilbo-arm --arm {} running?)",
-                arm.name(),
-                arm.name()
-            )
-        })?;
+        let writer =
+            board
+                .writer_builder()
+                .create()
+                .map_err(|source| ArmProcessError::StateWriter {
+                    arm: arm.name(),
+                    source,
+                })?;
         match writer.entry::<bilbo_shm_types::ArmState>(&BLACKBOARD_KEY) {
             Ok(entry) => return Ok((board, writer, entry)),
-            Err(e) if started.elapsed() > STATE_BLACKBOARD_WAIT => {
-                return Err(format!(
-                    "{} arm state entry: {e:?} (a killed bilbo-arm --arm {} still holds it; it is \
-                     released once every reader lets go of the blackboard: restart bilbo-control \
-                     and the mocap source)",
-                    arm.name(),
-                    arm.name()
-                ));
+            Err(source) if started.elapsed() > STATE_BLACKBOARD_WAIT => {
+                return Err(ArmProcessError::StateEntry {
+                    arm: arm.name(),
+                    source,
+                });
             }
             Err(_) => {
                 drop(writer);
@@ -307,16 +382,15 @@ impl<'a> ArmProcess<'a> {
         model: RobotModelCode,
         backend: ArmBackend,
         limits: &'a JointLimits,
-    ) -> Result<ArmProcess<'a>, String> {
+    ) -> Result<ArmProcess<'a>, ArmProcessError> {
         let node = create_node(
             args.stack.domain.as_deref(),
             &format!("bilbo-arm-{}", arm.name()),
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         let (board, writer, state_out) = state_blackboard(&node, names, arm)?;
         // Room for the depth, a full history rebuild and more.
         let capacity = (4 * args.jitter_depth as usize).max(256);
-        let jitter = JitterBuffer::new(capacity, args.jitter_depth).map_err(|e| e.to_string())?;
+        let jitter = JitterBuffer::new(capacity, args.jitter_depth).map_err(arm_error(arm))?;
         Ok(ArmProcess {
             arm,
             model,
@@ -448,10 +522,8 @@ impl<'a> ArmProcess<'a> {
         &self,
         driver: &mut D,
         state: &bilbo_arm::ArmState,
-    ) -> Result<(), String> {
-        driver
-            .recover()
-            .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+    ) -> Result<(), ArmProcessError> {
+        driver.recover().map_err(arm_error(self.arm))?;
         tracing::warn!(
             "{} arm: recovered from {} (the lost setpoint stream's) for a new stream; it holds \
              at its last command and takes a motion only from there",
@@ -476,7 +548,7 @@ impl<'a> ArmProcess<'a> {
         state: &bilbo_arm::ArmState,
         intake: &SetpointIntake,
         recovery: &mut StreamRecovery,
-    ) -> Result<(), String> {
+    ) -> Result<(), ArmProcessError> {
         let mut due = self.jitter.pop_for_tick(tick);
         if let Some(sp) = &mut due {
             recovery.executed(intake.generation(), state.mode);
@@ -523,9 +595,7 @@ impl<'a> ArmProcess<'a> {
                 buf.push((intake.stream_seq(sp.seq), tick, sp.q));
             }
         }
-        driver
-            .command(due.as_ref())
-            .map_err(|e| format!("{} arm: {e}", self.arm.name()))
+        driver.command(due.as_ref()).map_err(arm_error(self.arm))
     }
 
     /// The loop: `Some(period)` paces it here on an absolute-deadline clock of that period
@@ -537,7 +607,7 @@ impl<'a> ArmProcess<'a> {
         period_here: Option<u64>,
         termination: &Termination,
         health: &Health,
-    ) -> Result<(), String> {
+    ) -> Result<(), ArmProcessError> {
         let report = rt::apply_to_current_thread(&RtSettings {
             fifo_priority: (self.rt_priority > 0).then_some(self.rt_priority),
             cpu: None,
@@ -547,8 +617,7 @@ impl<'a> ArmProcess<'a> {
             tracing::warn!("{} arm: {w}", self.arm.name());
         }
         let clock = MonotonicClock;
-        let mut schedule = Schedule::new(monotonic_ns(), period_here.unwrap_or(1_000_000))
-            .map_err(|e| e.to_string())?;
+        let mut schedule = Schedule::new(monotonic_ns(), period_here.unwrap_or(1_000_000))?;
         let mut seq = 0u64;
         let mut tick = 0u64;
         let mut intake = SetpointIntake::new(IntakeSettings::default());
@@ -569,15 +638,11 @@ impl<'a> ArmProcess<'a> {
                 // does not stall with the PC; it extrapolates the packets it did not get), so
                 // run them — with what the jitter buffer holds for them, or nothing.
                 for skipped in (wake.tick - wake.skipped)..wake.tick {
-                    let state = driver
-                        .read_state()
-                        .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                    let state = driver.read_state().map_err(arm_error(self.arm))?;
                     self.command(driver, skipped, &state, &intake, &mut recovery)?;
                 }
                 tick = wake.tick;
-                driver
-                    .read_state()
-                    .map_err(|e| format!("{} arm: {e}", self.arm.name()))?
+                driver.read_state().map_err(arm_error(self.arm))?
             } else {
                 // The robot's state opens the cycle (it blocks until the robot's packet); then
                 // what arrived. During a motion the cycle count follows the robot's clock:
@@ -585,9 +650,7 @@ impl<'a> ArmProcess<'a> {
                 // extrapolated them), so their setpoints are passed over rather than sent late,
                 // a step backwards. Outside a motion (and across its start, which takes a
                 // command exchange) no cycle waits for a command.
-                let state = driver
-                    .read_state()
-                    .map_err(|e| format!("{} arm: {e}", self.arm.name()))?;
+                let state = driver.read_state().map_err(arm_error(self.arm))?;
                 tick += match robot_ms {
                     Some(last) if state.tick > last => state.tick - last,
                     _ => 1,
@@ -650,7 +713,7 @@ impl<'a> ArmProcess<'a> {
     }
 
     /// The last line and the `--record` / `--record-commanded` files.
-    fn finish(&self, intake: &SetpointIntake) -> Result<(), String> {
+    fn finish(&self, intake: &SetpointIntake) -> Result<(), ArmProcessError> {
         tracing::info!(
             "{} arm: terminating (intake {:?}; jitter buffer {:?}; rejoins {:?})",
             self.arm.name(),
@@ -659,15 +722,25 @@ impl<'a> ArmProcess<'a> {
             self.rejoin.as_ref().map(Rejoin::stats)
         );
         if let Some((path, buf)) = &self.record {
-            write_record(path, buf).map_err(|e| format!("--record {}: {e}", path.display()))?;
+            write_record(path, buf).map_err(|source| ArmProcessError::Record {
+                flag: "--record",
+                path: path.clone(),
+                source,
+            })?;
         }
         if let Some((path, buf)) = &self.commanded {
-            write_commanded(path, buf)
-                .map_err(|e| format!("--record-commanded {}: {e}", path.display()))?;
+            write_commanded(path, buf).map_err(|source| ArmProcessError::Record {
+                flag: "--record-commanded",
+                path: path.clone(),
+                source,
+            })?;
         }
         if let Some((path, buf)) = &self.rejoins {
-            write_rejoins(path, buf)
-                .map_err(|e| format!("--record-commanded {}: {e}", path.display()))?;
+            write_rejoins(path, buf).map_err(|source| ArmProcessError::Record {
+                flag: "--record-commanded",
+                path: path.clone(),
+                source,
+            })?;
         }
         Ok(())
     }
