@@ -9,6 +9,12 @@
 //!   the identity and the problem solves in a few interior-point iterations to the same optimum.
 //! - **Constraint generation.** Few rows are active at the optimum; start from the six endpoint
 //!   equalities, add the worst sample of each run of violations, re-solve until none is left.
+//!   A row found 5 % or more inside its limit after a round has a zero multiplier and is left
+//!   out of the next QPs (once; it returns if violated), so the QPs stay small.
+//! - **The equalities eliminated.** z = E⁺e + N y with N an orthonormal basis of the null space
+//!   of the six endpoint rows: each QP has 74 unknowns, no equality rows, and still P = I. The
+//!   interior-point cost is the factorisation of a KKT matrix whose constraint block is dense,
+//!   growing with (unknowns) × (rows)², so both of these count.
 //! - **The execution grid.** By default the constraints are the quantities the Franka controller
 //!   computes — positions and backward-difference velocity, acceleration and jerk at every 1 ms
 //!   sample, including the step in from rest and the stop — plus the FR3's position-dependent
@@ -35,7 +41,7 @@ use bilbo_config::{
 use bilbo_trajectory::{DT, JointDemo, JointTrajectory, Joints, RestTolerance};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -333,8 +339,10 @@ struct Problem {
     objective_t: DMatrix<f64>,
     /// Po (unwhitened), to evaluate the targets of each joint.
     objective: DMatrix<f64>,
-    /// Endpoint equality rows (6 × N) in z and which derivative each is.
-    equalities: DMatrix<f64>,
+    /// The endpoint equalities E z = e (6 × N, in z), eliminated: z = E⁺ e + N y with N an
+    /// orthonormal basis of E's null space, so each QP has N − 6 unknowns, no equality rows and
+    /// still the identity Hessian.
+    eliminated: Eliminated,
     /// Candidate rows: positions at every sample (execution) or analytic rows at M_c points.
     grid: Grid,
     /// Unwhitened positions on the execution grid (for the deviation report and output).
@@ -345,6 +353,96 @@ struct Problem {
     /// rest band they must stay in.
     rest_rows: [Vec<f64>; 2],
     rest: RestTolerance,
+}
+
+/// Which sample and side a row bounds.
+type Key = (Kind, usize, bool);
+
+/// The inequality rows of a QP, `g·z ≤ h` scaled so the bound is O(1), with what each bounds.
+#[derive(Default)]
+struct Rows {
+    list: Vec<(Vec<f64>, f64)>,
+    keys: Vec<Key>,
+}
+
+impl Rows {
+    fn push(&mut self, key: Key, row: (Vec<f64>, f64)) {
+        self.list.push(row);
+        self.keys.push(key);
+    }
+
+    fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// Removes the rows with a slack above `slack` at `z` (inactive: zero multiplier) that have
+    /// not been removed before; they may come back when violated.
+    fn drop_slack(
+        &mut self,
+        z: &DVector<f64>,
+        slack: f64,
+        seen: &mut HashSet<Key>,
+        dropped: &mut HashSet<Key>,
+    ) {
+        let mut k = 0;
+        while k < self.list.len() {
+            let (g, h) = &self.list[k];
+            let value: f64 = g.iter().zip(z.iter()).map(|(a, b)| a * b).sum();
+            let key = self.keys[k];
+            if h - value > slack && !dropped.contains(&key) {
+                dropped.insert(key);
+                seen.remove(&key);
+                self.list.swap_remove(k);
+                self.keys.swap_remove(k);
+            } else {
+                k += 1;
+            }
+        }
+    }
+}
+
+/// The endpoint equalities E z = e eliminated: every solution is z = `particular` e + `null` y.
+struct Eliminated {
+    /// E⁺ (N × 6), the minimum-norm solution of E z = e; orthogonal to the null space, so the
+    /// objective in y keeps the identity Hessian.
+    particular: DMatrix<f64>,
+    /// An orthonormal basis of the null space of E (N × (N − rank E)).
+    null: DMatrix<f64>,
+}
+
+impl Eliminated {
+    fn new(e: &DMatrix<f64>) -> Self {
+        let n = e.ncols();
+        let svd = e.clone().svd(true, true);
+        let s = &svd.singular_values;
+        let tol = s.iter().copied().fold(0.0, f64::max) * 1e-12 * n as f64;
+        let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
+            // nalgebra returns both when asked; without them keep z free of the equalities.
+            return Eliminated {
+                particular: DMatrix::zeros(n, e.nrows()),
+                null: DMatrix::identity(n, n),
+            };
+        };
+        let mut particular = DMatrix::zeros(n, e.nrows());
+        let mut range = Vec::new();
+        for (k, &sk) in s.iter().enumerate() {
+            if sk > tol {
+                let v = v_t.row(k).transpose();
+                particular += (v / sk) * u.column(k).transpose();
+                range.push(k);
+            }
+        }
+        // I − V Vᵀ projects onto the null space; its eigenvectors of eigenvalue 1 span it.
+        let mut projector = DMatrix::identity(n, n);
+        for &k in &range {
+            let v = v_t.row(k).transpose();
+            projector -= &v * v.transpose();
+        }
+        let eig = projector.symmetric_eigen();
+        let keep: Vec<usize> = (0..n).filter(|&c| eig.eigenvalues[c] > 0.5).collect();
+        let null = DMatrix::from_fn(n, keep.len(), |r, c| eig.eigenvectors[(r, keep[c])]);
+        Eliminated { particular, null }
+    }
 }
 
 /// One joint's solution, with the note of a recovery it took.
@@ -367,6 +465,14 @@ struct Effort {
 /// the solution's shape, not its last digits. The round that ends the loop is solved again at
 /// [`FINAL_TOLERANCE`] and checked again.
 const SEARCH_TOLERANCE: f64 = 1e-5;
+/// A row whose slack exceeds this (in units of its limit: 5 % below it) has a zero multiplier,
+/// and is left out of the next QPs; a row is left out once at most, and comes back when violated.
+/// The QP's cost grows with the square of its rows, and most rows added early are inactive at
+/// the optimum.
+const DROP_SLACK: f64 = 0.05;
+/// Clarabel's Ruiz equilibration passes (its default is 10): the rows are already scaled to
+/// O(1) and P = I, three passes reach the same scaling to a few per cent at a third of the cost.
+const EQUILIBRATE_ITERATIONS: u32 = 3;
 /// The tolerance of the solution that is returned (Clarabel's default).
 const FINAL_TOLERANCE: f64 = 1e-8;
 
@@ -428,7 +534,7 @@ impl Problem {
                 eq[(r, i)] = src[i];
             }
         }
-        let equalities = eq * &whiten;
+        let eliminated = Eliminated::new(&(eq * &whiten));
 
         let ns = samples(tau);
         let mut exec_phi = DMatrix::zeros(ns, n);
@@ -474,7 +580,7 @@ impl Problem {
             whiten,
             objective_t,
             objective: po,
-            equalities,
+            eliminated,
             grid,
             exec_phi,
             exec_d1,
@@ -541,7 +647,7 @@ impl Problem {
         let goal = self.exec_phi.row(last).transpose().dot(w0);
         let eq_b = [start, goal, 0.0, 0.0, 0.0, 0.0];
 
-        let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+        let mut rows = Rows::default();
         let mut seen: HashSet<(Kind, usize, bool)> = HashSet::new();
         if cfg.strategy == ConstraintStrategy::Dense {
             self.all_rows(j, offset, limits, cfg, &mut rows);
@@ -557,6 +663,7 @@ impl Problem {
         // Rounds that locate violations run at a looser tolerance; the last one is repeated
         // at the final tolerance and checked again.
         let mut searching = true;
+        let mut dropped: HashSet<Key> = HashSet::new();
         loop {
             report.rounds += 1;
             let round = Effort {
@@ -567,7 +674,7 @@ impl Problem {
                 },
                 ..effort
             };
-            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows, round)?;
+            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows.list, round)?;
             report.iterations += iterations;
             report.solver_time += time;
             match status {
@@ -588,6 +695,9 @@ impl Problem {
                 }
             }
             report.status = format!("{status:?}");
+            if cfg.strategy == ConstraintStrategy::Lazy {
+                rows.drop_slack(&z, DROP_SLACK, &mut seen, &mut dropped);
+            }
             let before = rows.len();
             let violated = self.add_violations(j, &z, offset, limits, cfg, &mut rows, &mut seen)
                 | self.add_rest_violations(&z, &mut rows, &mut seen);
@@ -608,7 +718,8 @@ impl Problem {
         }
     }
 
-    /// min ½|z|² + qᵀz  s.t.  E z = e,  G z ≤ h.
+    /// min ½|z|² + qᵀz  s.t.  E z = e,  G z ≤ h, solved in the null space of E (see
+    /// [`Eliminated`]): min ½|y|² + (Nᵀq)ᵀy  s.t.  (G N) y ≤ h − G z_p.
     fn solve_qp(
         &self,
         q: &[f64],
@@ -616,33 +727,32 @@ impl Problem {
         rows: &[(Vec<f64>, f64)],
         effort: Effort,
     ) -> Result<(DVector<f64>, SolverStatus, u32, f64), DmpError> {
-        let n = q.len();
-        let m = 6 + rows.len();
-        // Column-major dense A.
-        let mut colptr = Vec::with_capacity(n + 1);
-        let mut rowval = Vec::with_capacity(m * n);
-        let mut nzval = Vec::with_capacity(m * n);
-        colptr.push(0);
-        for c in 0..n {
-            for r in 0..6 {
-                rowval.push(r);
-                nzval.push(self.equalities[(r, c)]);
-            }
-            for (r, (row, _)) in rows.iter().enumerate() {
-                rowval.push(6 + r);
-                nzval.push(row[c]);
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(m, n, colptr, rowval, nzval);
+        let el = &self.eliminated;
+        let z_p = &el.particular * DVector::from_column_slice(eq_b);
+        let q_y: Vec<f64> = (el.null.tr_mul(&DVector::from_column_slice(q)))
+            .iter()
+            .copied()
+            .collect();
+        let n = el.null.ncols();
+        let m = rows.len();
+        // G (m × N, rows as given) times the null basis: column-major (G N) for the CSC.
+        let g = DMatrix::from_fn(m, el.null.nrows(), |r, c| rows[r].0[c]);
+        let a_y = &g * &el.null;
+        let colptr: Vec<usize> = (0..=n).map(|c| c * m).collect();
+        let rowval: Vec<usize> = (0..n).flat_map(|_| 0..m).collect();
+        let a = CscMatrix::new(m, n, colptr, rowval, a_y.as_slice().to_vec());
         let p = CscMatrix::identity(n);
-        let mut b = Vec::with_capacity(m);
-        b.extend_from_slice(eq_b);
-        b.extend(rows.iter().map(|(_, h)| *h));
-        let mut cones = vec![ZeroConeT(6)];
-        if !rows.is_empty() {
-            cones.push(NonnegativeConeT(rows.len()));
-        }
+        let gz = &g * &z_p;
+        let b: Vec<f64> = rows
+            .iter()
+            .zip(gz.iter())
+            .map(|((_, h), v)| h - v)
+            .collect();
+        let cones = if m > 0 {
+            vec![NonnegativeConeT(m)]
+        } else {
+            Vec::new()
+        };
         // Iterative refinement off by default: with P = I and rows scaled to O(1) it changes no
         // solution beyond 1e-10 and costs ~40 % of the solve time; the recovery turns it on.
         let settings = DefaultSettingsBuilder::default()
@@ -650,6 +760,7 @@ impl Problem {
             .max_iter(effort.max_iter)
             .direct_solve_method("qdldl".to_string())
             .equilibrate_enable(true)
+            .equilibrate_max_iter(EQUILIBRATE_ITERATIONS)
             .iterative_refinement_enable(effort.refinement)
             .tol_gap_abs(effort.tolerance)
             .tol_gap_rel(effort.tolerance)
@@ -661,17 +772,18 @@ impl Problem {
                 iterations: 0,
             })?;
         let started = Instant::now();
-        let mut solver =
-            DefaultSolver::new(&p, q, &a, &b, &cones, settings).map_err(|e| DmpError::Solver {
+        let mut solver = DefaultSolver::new(&p, &q_y, &a, &b, &cones, settings).map_err(|e| {
+            DmpError::Solver {
                 joint: 0,
                 status: format!("setup: {e}"),
                 iterations: 0,
-            })?;
+            }
+        })?;
         solver.solve();
         let time = started.elapsed().as_secs_f64();
         let sol = &solver.solution;
         Ok((
-            DVector::from_vec(sol.x.clone()),
+            z_p + &el.null * DVector::from_column_slice(&sol.x),
             sol.status,
             sol.iterations,
             time,
@@ -685,7 +797,7 @@ impl Problem {
         offset: f64,
         limits: &JointLimits,
         cfg: &OptConfig,
-        rows: &mut Vec<(Vec<f64>, f64)>,
+        rows: &mut Rows,
     ) {
         let bounds = Bounds::of(j, limits);
         let kinds = kinds(cfg);
@@ -696,7 +808,7 @@ impl Problem {
                     for k in 0..mat.nrows() {
                         let r: Vec<f64> = mat.row(k).iter().copied().collect();
                         for upper in [true, false] {
-                            rows.push(bounds.row(kind, &r, upper, offset));
+                            rows.push((kind, k, upper), bounds.row(kind, &r, upper, offset));
                         }
                     }
                 }
@@ -707,7 +819,7 @@ impl Problem {
                     for p in first_sample(kind)..n + padding(kind) {
                         let r = difference_row(positions, kind, p);
                         for upper in [true, false] {
-                            rows.push(bounds.row(kind, &r, upper, offset));
+                            rows.push((kind, p, upper), bounds.row(kind, &r, upper, offset));
                         }
                     }
                 }
@@ -725,7 +837,7 @@ impl Problem {
         offset: f64,
         limits: &JointLimits,
         cfg: &OptConfig,
-        rows: &mut Vec<(Vec<f64>, f64)>,
+        rows: &mut Rows,
         seen: &mut HashSet<(Kind, usize, bool)>,
     ) -> bool {
         let bounds = Bounds::of(j, limits);
@@ -742,34 +854,37 @@ impl Problem {
                             violated = true;
                             if seen.insert((kind, k, upper)) {
                                 let r: Vec<f64> = mat.row(k).iter().copied().collect();
-                                rows.push(bounds.row(kind, &r, upper, offset));
+                                rows.push((kind, k, upper), bounds.row(kind, &r, upper, offset));
                             }
                         }
                     }
                 }
             }
             Grid::Execution { positions } => {
-                let y: Vec<f64> = (positions * z).iter().map(|v| v + offset).collect();
+                // The positions padded with three clamped samples either side (at rest before
+                // the start and after the stop), so every backward difference is a plain window.
+                let y = mul_vec(positions, z);
                 let n = y.len();
-                let at = |p: isize| y[p.clamp(0, n as isize - 1) as usize];
+                let mut padded = Vec::with_capacity(n + 6);
+                padded.extend([y[0] + offset; 3]);
+                padded.extend(y.iter().map(|v| v + offset));
+                padded.extend([y[n - 1] + offset; 3]);
+                let at = |p: isize| padded[(p + 3).clamp(0, n as isize + 5) as usize];
                 let total = n + 3;
                 let series = |kind: Kind| -> Vec<f64> {
-                    (0..total)
-                        .map(|p| {
-                            let p = p as isize;
-                            match kind {
-                                Kind::Position => at(p),
-                                Kind::Velocity => (at(p) - at(p - 1)) / DT,
-                                Kind::Acceleration => {
-                                    (at(p) - 2.0 * at(p - 1) + at(p - 2)) / (DT * DT)
-                                }
-                                Kind::Jerk => {
-                                    (at(p) - 3.0 * at(p - 1) + 3.0 * at(p - 2) - at(p - 3))
-                                        / (DT * DT * DT)
-                                }
-                            }
-                        })
-                        .collect()
+                    let w = &padded[..];
+                    match kind {
+                        Kind::Position => w[3..3 + total].to_vec(),
+                        Kind::Velocity => (0..total).map(|p| (w[p + 3] - w[p + 2]) / DT).collect(),
+                        Kind::Acceleration => (0..total)
+                            .map(|p| (w[p + 3] - 2.0 * w[p + 2] + w[p + 1]) / (DT * DT))
+                            .collect(),
+                        Kind::Jerk => (0..total)
+                            .map(|p| {
+                                (w[p + 3] - 3.0 * w[p + 2] + 3.0 * w[p + 1] - w[p]) / (DT * DT * DT)
+                            })
+                            .collect(),
+                    }
                 };
                 for kind in kinds(cfg) {
                     let values = series(kind);
@@ -809,9 +924,9 @@ impl Problem {
                                     upper,
                                     offset,
                                 );
-                                rows.push(row);
+                                rows.push((kind, p, upper), row);
                             } else {
-                                rows.push(bounds.row(kind, &r, upper, offset));
+                                rows.push((kind, p, upper), bounds.row(kind, &r, upper, offset));
                             }
                         }
                     }
@@ -826,7 +941,7 @@ impl Problem {
     fn add_rest_violations(
         &self,
         z: &DVector<f64>,
-        rows: &mut Vec<(Vec<f64>, f64)>,
+        rows: &mut Rows,
         seen: &mut HashSet<(Kind, usize, bool)>,
     ) -> bool {
         let mut violated = false;
@@ -844,7 +959,10 @@ impl Problem {
                 if seen.insert((Kind::Position, usize::MAX - k, upper)) {
                     let sign = if upper { 1.0 } else { -1.0 };
                     let scale = 1.0 / band;
-                    rows.push((row.iter().map(|v| sign * v * scale).collect(), 1.0 - INNER));
+                    rows.push(
+                        (Kind::Position, usize::MAX - k, upper),
+                        (row.iter().map(|v| sign * v * scale).collect(), 1.0 - INNER),
+                    );
                 }
             }
         }
@@ -869,10 +987,10 @@ impl Problem {
         let mut max_deviation = [0.0; JOINTS];
         let mut joints = Vec::with_capacity(JOINTS);
         for (j, (u, report)) in solved.into_iter().enumerate() {
-            let y = &self.exec_phi * &u;
-            let yd = &self.exec_d1 * &u;
-            let ydd = &self.exec_d2 * &u;
-            let y_uc = &self.exec_phi * &w0[j];
+            let y = mul_vec(&self.exec_phi, &u);
+            let yd = mul_vec(&self.exec_d1, &u);
+            let ydd = mul_vec(&self.exec_d2, &u);
+            let y_uc = mul_vec(&self.exec_phi, &w0[j]);
             for k in 0..n {
                 t.positions[k][j] = y[k] + offset[j];
                 t.velocities[k][j] = yd[k] / tau;
@@ -942,6 +1060,23 @@ fn difference_row(positions: &DMatrix<f64>, kind: Kind, p: usize) -> Vec<f64> {
         let idx = (p as isize - back as isize).clamp(0, n as isize - 1) as usize;
         for (o, v) in out.iter_mut().zip(positions.row(idx).iter()) {
             *o += c * v / scale;
+        }
+    }
+    out
+}
+
+/// `m z` as a plain vector: column by column, which the compiler vectorises (the generic
+/// product does not, and this is evaluated on every 1 kHz sample in every round).
+fn mul_vec(m: &DMatrix<f64>, z: &DVector<f64>) -> Vec<f64> {
+    let rows = m.nrows();
+    let mut out = vec![0.0; rows];
+    if rows == 0 {
+        return out;
+    }
+    // DMatrix is column-major and contiguous.
+    for (col, &zc) in m.as_slice().chunks_exact(rows).zip(z.iter()) {
+        for (o, &v) in out.iter_mut().zip(col) {
+            *o += zc * v;
         }
     }
     out
@@ -1019,6 +1154,10 @@ impl Bounds {
         q_prev: f64,
         upper: bool,
     ) -> f64 {
+        // The upper limit is never negative and the lower never positive.
+        if (upper && v <= 0.0) || (!upper && v >= 0.0) {
+            return -1.0;
+        }
         let e = if upper {
             v - limits
                 .velocity_upper(j, q)
@@ -1139,6 +1278,83 @@ mod tests {
         let v = fr3.velocity_upper(1, q);
         let b = Bounds::of(1, &fr3);
         assert_eq!(b.velocity_excess(&fr3, 1, v, q, q, true), 0.0);
+    }
+
+    /// The eliminated equalities: z = E⁺e + N y satisfies E z = e for every y, and N is an
+    /// orthonormal basis of the whole null space (74 of the 80 directions).
+    #[test]
+    fn the_eliminated_equalities_hold_for_every_step_in_the_null_space() {
+        let cfg = bilbo_config::defaults().unwrap().planner.opt;
+        let basis = GmpBasis::new(cfg.kernels, cfg.width);
+        let p = Problem::new(&basis, 2.0, &cfg, RestTolerance::default());
+        let el = &p.eliminated;
+        assert_eq!(el.null.ncols(), cfg.kernels - 6);
+        let e = {
+            let r0 = basis.row(0.0);
+            let r1 = basis.row(1.0);
+            let rows = [&r0.phi, &r1.phi, &r0.d1, &r1.d1, &r0.d2, &r1.d2];
+            DMatrix::from_fn(6, cfg.kernels, |r, c| rows[r][c]) * &p.whiten
+        };
+        let orthonormal =
+            el.null.tr_mul(&el.null) - DMatrix::identity(el.null.ncols(), el.null.ncols());
+        assert!(orthonormal.amax() < 1e-12, "{}", orthonormal.amax());
+        assert!((&e * &el.null).amax() < 1e-9 * e.amax());
+        let b = DVector::from_column_slice(&[0.3, -1.2, 0.0, 0.0, 0.0, 0.0]);
+        let y = DVector::from_fn(el.null.ncols(), |k, _| (k as f64 * 0.37).sin());
+        let z = &el.particular * &b + &el.null * y;
+        assert!((&e * z - b).amax() < 1e-9, "E z differs from e");
+    }
+
+    /// Constraint generation with inactive rows left out reaches the optimum of the QP with
+    /// every row in it (the paper's 400-point problem, small enough to solve densely).
+    #[test]
+    fn leaving_inactive_rows_out_keeps_the_optimum_of_the_dense_problem() {
+        // 0.8 s: joint 1's peak speed as demonstrated, 2.8 rad/s, is above the envelope's 2.13.
+        let n = 161;
+        let rows: Vec<Joints> = (0..n)
+            .map(|k| {
+                let s = k as f64 / (n - 1) as f64;
+                let m = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+                [
+                    1.2 * m,
+                    0.1,
+                    0.4 * m,
+                    -1.5 - 0.5 * m,
+                    0.0,
+                    1.5 + 0.3 * m,
+                    0.9 * m,
+                ]
+            })
+            .collect();
+        let demo = JointDemo::new(200.0, rows).unwrap();
+        let mut cfg = bilbo_config::defaults().unwrap().planner.opt;
+        cfg.constraint_grid = ConstraintGrid::Points;
+        cfg.constraint_points = 150;
+        cfg.jerk = false;
+        let env = bilbo_config::scaled(&RobotModel::Fer.limits(), 0.98);
+        let dmp = OptDmp::fit(&demo, &cfg).unwrap();
+        let lazy = dmp
+            .plan(&env, RestTolerance::default(), &cfg, None, None)
+            .unwrap();
+        cfg.strategy = ConstraintStrategy::Dense;
+        let dense = dmp
+            .plan(&env, RestTolerance::default(), &cfg, None, None)
+            .unwrap();
+        assert_eq!(lazy.trajectory.len(), dense.trajectory.len());
+        // The limits bind (the swing is too fast for the envelope as demonstrated) ...
+        assert!(lazy.max_deviation.iter().any(|d| *d > 1e-3));
+        // ... and both strategies find the same optimum.
+        let worst = lazy
+            .trajectory
+            .positions
+            .iter()
+            .zip(&dense.trajectory.positions)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-5,
+            "lazy and dense optima differ by {worst:.2e} rad"
+        );
     }
 
     /// A demonstration whose unconstrained reproduction ends with a backward-difference
