@@ -137,7 +137,13 @@ pub fn rollout_tc_from<const N: usize>(
         let mut tau_v = f64::NEG_INFINITY;
         for j in 0..N {
             let zj = next.z[j];
-            let (lower, upper) = (limits.velocity)(j, next.y[j]);
+            // The velocity this bounds, z⁺/τ⁺, carries the position from y⁺ to y⁺ + z⁺/τ⁺ Δt,
+            // and a position-dependent bound (the FR3 curve) must hold at both ends, as the
+            // verifier checks it; the far end is taken at the current τ (τ⁺ ≥ τ where the
+            // bound is active, so it is no nearer). A constant bound (Dahlin's) is unchanged.
+            let (l_here, u_here) = (limits.velocity)(j, next.y[j]);
+            let (l_ahead, u_ahead) = (limits.velocity)(j, next.y[j] + zj / tau * DT);
+            let (lower, upper) = (l_here.max(l_ahead), u_here.min(u_ahead));
             let bound = if zj >= 0.0 { upper } else { -lower };
             tau_v = tau_v.max(zj.abs() / bound.max(f64::MIN_POSITIVE));
         }

@@ -42,7 +42,16 @@ fn main() {
     let started = Instant::now();
 
     let envelope = config.planner_envelopes().0;
-    let cases = joint_demo_family(seed, joint, &envelope);
+    // `--only NAME[,NAME]`: just these joint demos (e.g. to re-run a failure), no takes.
+    let only: Option<Vec<String>> = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .map(|v| v.split(',').map(str::to_string).collect());
+    let mut cases = joint_demo_family(seed, joint, &envelope);
+    if let Some(names) = &only {
+        cases.retain(|c| names.contains(&c.name));
+    }
     let outcomes: Vec<_> = cases
         .par_iter()
         .flat_map_iter(|c| METHODS.iter().map(|&m| run_joint_case(c, m, &config)))
@@ -52,6 +61,9 @@ fn main() {
         summarise(&format!("joint demos (seed {seed})"), &outcomes)
     );
 
+    if only.is_some() {
+        return;
+    }
     let data = std::env::var_os("BILBO_DATA_DIR")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| bilbo_testdata::workspace_root().join("../shared/data"));

@@ -32,6 +32,19 @@ fn ordinary_joint_demonstrations_plan_with_every_method() {
     assert_all_pass("joint demos", &outcomes);
 }
 
+/// A TC-DMP plan near the position limits, where the FR3's velocity curve binds: the law used
+/// to bound each velocity by the curve at the position it starts from only, and the verifier,
+/// which checks both positions a backward difference spans, found it 4e-4 rad/s over.
+#[test]
+fn tc_dmp_keeps_the_velocity_curve_at_both_ends_of_each_step() {
+    let config = bilbo_config::defaults().unwrap();
+    let envelope = config.planner_envelopes().0;
+    let cases = joint_demo_family(2026, 60, &envelope);
+    let case = cases.iter().find(|c| c.name == "joint-2026-54").unwrap();
+    let outcome = run_joint_case(case, bilbo_config::Method::Tc, &config);
+    assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+}
+
 fn source_take(test: &str) -> Option<(bilbo_mocap::RigidBodyRecording, [String; 2])> {
     let path = bilbo_testdata::data_file(test, "bilbo-demo/10l_bag_flip.csv")?;
     let config = bilbo_config::defaults().unwrap();
