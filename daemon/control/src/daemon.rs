@@ -320,14 +320,14 @@ impl Daemon {
                 Ok(Some(a)) => a,
                 Ok(None) => return,
                 Err(e) => {
-                    tracing::warn!("episode receive: {e:?}");
+                    tracing::warn!("episode receive: {e}");
                     return;
                 }
             };
             let cmd = *active.payload();
             let reply = self.command(&cmd, now);
             if let Err(e) = active.send_copy(reply) {
-                tracing::warn!("episode reply not sent: {e:?}");
+                tracing::warn!("episode reply not sent: {e}");
             }
         }
     }

@@ -505,7 +505,7 @@ impl EpisodeRunner {
                 }
             }
             Err(e) => {
-                tracing::warn!("settled receive: {e:?}");
+                tracing::warn!("settled receive: {e}");
                 EngineEvent::SettledNotReady
             }
         };
@@ -538,7 +538,7 @@ impl EpisodeRunner {
             Ok(Some(r)) => *r.payload(),
             Err(e) => {
                 self.plan_pending = None;
-                return self.peer_fault(format!("planner reply: {e:?}"), out);
+                return self.peer_fault(format!("planner reply: {e}"), out);
             }
         };
         if let Err(e) = reply.validate() {
@@ -604,7 +604,7 @@ impl EpisodeRunner {
                 match sent {
                     Some(Ok(p)) => self.settled_pending = Some(p),
                     Some(Err(e)) => {
-                        tracing::warn!("settled request: {e:?}");
+                        tracing::warn!("settled request: {e}");
                         self.feed(now, EngineEvent::SettledNotReady, io, out);
                     }
                     None => {
@@ -683,7 +683,7 @@ impl EpisodeRunner {
                 self.publish(io, EventKind::ActionPlanned, context, None, &msg, now);
             }
             Some(Err(e)) => {
-                let reason = format!("plan request not sent: {e:?}");
+                let reason = format!("plan request not sent: {e}");
                 self.feed(now, EngineEvent::Abort { reason }, io, out);
             }
             None => {

@@ -90,7 +90,7 @@ impl EventSink {
             message,
         );
         if let Err(e) = self.publisher.send_copy(ev) {
-            tracing::warn!("event not published: {e:?}");
+            tracing::warn!("event not published: {e}");
         }
         ev
     }

@@ -124,7 +124,7 @@ impl PlanGate {
                 Ok(Some(s)) => s,
                 Ok(None) => return faults,
                 Err(e) => {
-                    tracing::warn!("trajectory receive: {e:?}");
+                    tracing::warn!("trajectory receive: {e}");
                     return faults;
                 }
             };
