@@ -208,8 +208,9 @@ pub enum ArmThreadError {
 pub enum ExecuteRefusal {
     /// A fault is latched.
     #[error(
-        "refused: a fault is latched ({0}); it clears once its cause is gone and the arms have \
-         held for 1 s"
+        "refused: a fault is latched ({}); it clears once its cause is gone and the arms have \
+         held for 1 s",
+        crate::events::reason_text(.0)
     )]
     Latched(StopReason),
     /// Both arms are being stopped.
@@ -292,7 +293,7 @@ pub enum StartRefusal {
     #[error("refused: an episode is already running")]
     AlreadyRunning,
     /// A fault is latched.
-    #[error("refused: a fault is latched ({0})")]
+    #[error("refused: a fault is latched ({})", crate::events::reason_text(.0))]
     Latched(StopReason),
     /// An arm is not holding.
     #[error("refused: the {arm} arm is {mode}")]

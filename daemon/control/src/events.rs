@@ -13,7 +13,8 @@ pub fn stop_text(reason: &StopReason) -> String {
     format!("stopping both arms: {}", reason_text(reason))
 }
 
-/// The supervisor's reason for a stop, with an arm's error flags named as Franka names them
+/// The supervisor's reason for a stop as the daemon words it everywhere (faults, status,
+/// refusals), with an arm's error flags named as Franka names them
 /// (libfranka's order, [`ArmErrorFlags`]) before the number, e.g. `left arm reports errors:
 /// joint_velocity_violation, joint_motion_generator_velocity_limits_violation (flags 0x2008)`.
 /// Flags no name covers are left to the number.
@@ -137,5 +138,22 @@ mod tests {
             flags: 0,
         };
         assert_eq!(stop_text(&reason), format!("stopping both arms: {reason}"));
+    }
+
+    #[test]
+    fn a_refusal_for_a_latched_arm_error_names_it_too() {
+        let reason = StopReason::ArmError {
+            arm: ArmSide::Left,
+            flags: 0x2008,
+        };
+        for text in [
+            crate::error::ExecuteRefusal::Latched(reason).to_string(),
+            crate::error::StartRefusal::Latched(reason).to_string(),
+        ] {
+            assert!(
+                text.contains("(left arm reports errors: joint_velocity_violation"),
+                "{text}"
+            );
+        }
     }
 }
