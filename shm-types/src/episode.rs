@@ -26,6 +26,9 @@ wire_code! {
         /// Stream the newest trajectory on the trajectory service (an operator-planned motion,
         /// or a test's); refused while an episode runs. It passes the same acceptance.
         Execute = 4, "execute";
+        /// Ask both arm processes for Franka's error recovery (`automaticErrorRecovery`); an
+        /// arm that reports no error does nothing. Refused while an episode runs.
+        Recover = 5, "recover";
     }
 }
 
@@ -164,7 +167,7 @@ impl EpisodeCommand {
         }
     }
 
-    /// An abort, status or execute command (no parameters).
+    /// An abort, status, execute or recover command (no parameters).
     pub fn simple(request_id: u64, command: CommandCode) -> Self {
         EpisodeCommand {
             version: WIRE_VERSION,
@@ -200,8 +203,11 @@ impl EpisodeCommand {
                 }
                 self.bag.validate_name(Field::new(TY, "bag"))?;
             }
-            CommandCode::Abort | CommandCode::Status | CommandCode::Execute => {
-                let reason = "abort, status and execute commands take no parameters";
+            CommandCode::Abort
+            | CommandCode::Status
+            | CommandCode::Execute
+            | CommandCode::Recover => {
+                let reason = "abort, status, execute and recover commands take no parameters";
                 for (name, v) in [
                     ("state", self.state),
                     ("mode", self.mode),

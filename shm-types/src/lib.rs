@@ -73,6 +73,7 @@
 //! see each other's services; iceoryx2 domains ([`domain`]: `global.prefix`, `root-path`)
 //! isolate everything, which is what tests use (one domain per test, cleaned up after).
 
+pub mod arm_request;
 pub mod arm_state;
 pub mod bounds;
 pub mod codes;
@@ -95,6 +96,7 @@ pub mod text;
 pub mod trajectory;
 pub(crate) mod validate;
 
+pub use arm_request::ArmRequest;
 pub use arm_state::{ArmErrorFlags, ArmMode, ArmState};
 pub use codes::{UnknownCodeError, WireCode};
 pub use episode::{

@@ -15,6 +15,7 @@ use iceoryx2::prelude::{AllocationStrategy, PortFactory, ServiceName};
 use iceoryx2::service::Service;
 use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe, request_response};
 
+use crate::arm_request::ArmRequest;
 use crate::arm_state::ArmState;
 use crate::episode::{EpisodeCommand, EpisodeEvent, EpisodeReply};
 use crate::heartbeat::{Heartbeat, ProcessKind};
@@ -166,18 +167,23 @@ fn open_blackboard<S: Service>(
 }
 
 /// The control's side of `<prefix>/v1/arm/<arm>/setpoint`: creates it holding
-/// [`JointSetpoint::UNSET`].
+/// [`JointSetpoint::UNSET`], and the daemon's requests to the arm
+/// ([`crate::arm_request::ARM_REQUEST_KEY`]) holding [`ArmRequest::NONE`].
 pub fn create_setpoint_blackboard<S: Service>(
     node: &Node<S>,
     names: &ServiceNames,
     arm: Arm,
 ) -> Result<Blackboard<S>, OpenError> {
-    create_blackboard(
-        node,
-        names.setpoint(arm),
-        &qos::SETPOINT,
-        JointSetpoint::UNSET,
-    )
+    let name = names.setpoint(arm);
+    let qos = &qos::SETPOINT;
+    node.service_builder(name)
+        .blackboard_creator::<u32>()
+        .max_readers(qos.max_readers)
+        .max_nodes(qos.max_nodes)
+        .add::<JointSetpoint>(BLACKBOARD_KEY, JointSetpoint::UNSET)
+        .add::<ArmRequest>(crate::arm_request::ARM_REQUEST_KEY, ArmRequest::NONE)
+        .create()
+        .map_err(|e| open_error("blackboard (create)", name, e))
 }
 
 /// A reader's side of `<prefix>/v1/arm/<arm>/setpoint` (fails while it does not exist yet).

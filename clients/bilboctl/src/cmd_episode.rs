@@ -1,4 +1,4 @@
-//! `bilboctl episode start|abort|status` and `bilboctl execute`.
+//! `bilboctl episode start|abort|status`, `bilboctl execute` and `bilboctl recover`.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -109,9 +109,9 @@ pub struct EpisodeArgs {
     json: bool,
 }
 
-/// `bilboctl execute`: stream the newest trajectory on the trajectory service.
+/// `bilboctl execute` and `bilboctl recover`: a command without parameters.
 #[derive(Debug, Args)]
-pub struct ExecuteArgs {
+pub struct CommandArgs {
     #[command(flatten)]
     stack: StackArgs,
     /// One JSON object instead of a line.
@@ -173,12 +173,10 @@ pub fn run(a: EpisodeArgs) -> Result<ExitCode, Failure> {
     report(&reply, a.json)
 }
 
-/// Runs `bilboctl execute`.
-pub fn run_execute(a: ExecuteArgs) -> Result<ExitCode, Failure> {
+/// Runs `bilboctl execute` (`CommandCode::Execute`) or `bilboctl recover`
+/// (`CommandCode::Recover`).
+pub fn run_simple(a: CommandArgs, code: CommandCode) -> Result<ExitCode, Failure> {
     let stack = Stack::join(&a.stack)?;
-    let reply = stack.command(
-        |id| EpisodeCommand::simple(id, CommandCode::Execute),
-        REPLY_TIMEOUT,
-    )?;
+    let reply = stack.command(|id| EpisodeCommand::simple(id, code), REPLY_TIMEOUT)?;
     report(&reply, a.json)
 }

@@ -24,6 +24,7 @@ mod stack;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use bilbo_shm_types::CommandCode;
 use clap::{Args, Parser, Subcommand};
 
 /// bilbo: bimanual dynamic bag opening with two Franka arms.
@@ -68,7 +69,10 @@ enum Command {
     /// Start, abort or query an episode.
     Episode(cmd_episode::EpisodeArgs),
     /// Stream the newest trajectory on the trajectory service (operator-planned motions).
-    Execute(cmd_episode::ExecuteArgs),
+    Execute(cmd_episode::CommandArgs),
+    /// Ask the running stack's arms for Franka's error recovery (automatic_error_recovery),
+    /// without stopping the stack; an arm without an error does nothing.
+    Recover(cmd_episode::CommandArgs),
     /// The control daemon's status: arm loops, latencies, faults.
     Status(cmd_status::StatusArgs),
     /// A live view of the episode.
@@ -90,7 +94,8 @@ fn main() -> ExitCode {
         Command::Up(a) => cmd_up::run_up(a),
         Command::Down(a) => cmd_up::run_down(a),
         Command::Episode(a) => cmd_episode::run(a),
-        Command::Execute(a) => cmd_episode::run_execute(a),
+        Command::Execute(a) => cmd_episode::run_simple(a, CommandCode::Execute),
+        Command::Recover(a) => cmd_episode::run_simple(a, CommandCode::Recover),
         Command::Status(a) => cmd_status::run(a),
         Command::Watch(a) => cmd_watch::run(a),
         Command::Arm(a) => cmd_arm::run(a),

@@ -83,7 +83,7 @@ class FlagTable:
 COMMAND = CodeTable(
     "CommandCode",
     "episode command",
-    [("start", 1), ("abort", 2), ("status", 3), ("execute", 4)],
+    [("start", 1), ("abort", 2), ("status", 3), ("execute", 4), ("recover", 5)],
 )
 
 INITIAL_STATE = CodeTable("InitialState", "initial state", [("easy", 1), ("hard", 2)])

@@ -82,8 +82,8 @@ def start(request_id, bag, state, mode, method):
 
 
 def simple(request_id, command):
-    """An ``abort``, ``status`` or ``execute`` command (no parameters)."""
-    _choice("command", command, ("abort", "status", "execute"))
+    """An ``abort``, ``status``, ``execute`` or ``recover`` command (no parameters)."""
+    _choice("command", command, ("abort", "status", "execute", "recover"))
     c = EpisodeCommand()
     c.version = WIRE_VERSION
     c.command = codes.COMMAND.code(command)

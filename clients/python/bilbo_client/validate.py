@@ -259,7 +259,7 @@ def command(c):
             )
         name(c.bag, Field(ty, "bag"))
     else:
-        why = "abort, status and execute commands take no parameters"
+        why = "abort, status, execute and recover commands take no parameters"
         for f in ("state", "mode", "method"):
             if getattr(c, f) != 0:
                 raise inconsistent(Field(ty, f), why)

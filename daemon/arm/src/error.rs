@@ -112,3 +112,44 @@ pub enum ArmError {
         message: String,
     },
 }
+
+impl ArmError {
+    /// Whether this is the robot's connection failing (nothing answers, or franka-rs reports
+    /// the exchange broken), as opposed to a configuration or a caller's mistake: the arm
+    /// process then connects again rather than ending (see [`crate::reconnect`]).
+    pub fn is_robot_link(&self) -> bool {
+        matches!(self, ArmError::Unreachable { .. } | ArmError::Franka { .. })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_failing_robot_link_is_one() {
+        let lost = ArmError::Franka {
+            address: "127.0.0.1:1337".into(),
+            operation: "read state",
+            message: "connection closed".into(),
+        };
+        assert!(lost.is_robot_link());
+        assert!(
+            ArmError::Unreachable {
+                address: "127.0.0.1:1337".into(),
+                reason: "connection refused".into(),
+            }
+            .is_robot_link()
+        );
+        assert!(!ArmError::CycleMisuse { what: "x" }.is_robot_link());
+        assert!(
+            !ArmError::ModelMismatch {
+                address: "a".into(),
+                configured: "fr3",
+                server_version: 5,
+                library_version: 10,
+            }
+            .is_robot_link()
+        );
+    }
+}

@@ -16,16 +16,22 @@
 //!   stream (stream start, rebuilding from the history, rebasing, silence); [`recovery`]:
 //!   when a new stream may clear an error the lost one caused; [`wire`]: the translations to
 //!   and from the shared-memory types.
+//! - [`reconnect`]: when the arm process tries a lost robot again (the backoff);
+//!   [`await_hold`]: what a robot connected to again (or recovered) may be sent first;
+//!   [`recover_request`]: the daemon's requests for Franka's error recovery.
 //!
 //! Pure library: no IPC, no threads, no clocks (a tick is a parameter); the franka backend's
 //! time is the robot's.
 
+pub mod await_hold;
 pub mod driver;
 pub mod error;
 pub mod franka_backend;
 pub mod franka_convert;
 pub mod intake;
 pub mod jitter_buffer;
+pub mod reconnect;
+pub mod recover_request;
 pub mod recovery;
 pub mod rejoin;
 pub mod setpoint;
@@ -34,12 +40,15 @@ pub mod state;
 pub mod tracking;
 pub mod wire;
 
+pub use await_hold::AwaitHold;
 pub use driver::{ArmDriver, SimDriver};
 pub use error::ArmError;
 pub use franka_backend::{FrankaArm, FrankaConfig, FrankaRobot};
 pub use franka_convert::ReportedVelocityLimits;
 pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};
 pub use jitter_buffer::{JitterBuffer, JitterStats, PushOutcome};
+pub use reconnect::{Reconnect, ReconnectPolicy, ReconnectPolicyError};
+pub use recover_request::RecoverRequests;
 pub use recovery::StreamRecovery;
 pub use rejoin::{Rejoin, RejoinOutcome, RejoinStats, RobotHistory};
 pub use setpoint::{DriverSetpoint, SeqGate};

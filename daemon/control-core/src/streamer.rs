@@ -7,6 +7,7 @@
 //!                                          ▼
 //!                                        Stopping ──at rest──► Holding
 //!   (no verified stop exists) ──► Faulted ──recover(q)──► Holding
+//!   Holding ──rehold(q)──► Holding at q (the arm's controller restarted elsewhere)
 //! ```
 //!
 //! **The safety rule.** Every setpoint is run through the arm's [`FciChecker`] *before* it is
@@ -426,6 +427,21 @@ impl<'a> ArmStreamer<'a> {
         self.checker = FciChecker::at_rest(self.limits, &q);
         self.mode = Mode::Holding;
         self.last_fault = None;
+        Ok(())
+    }
+
+    /// Takes the hold anew at `q`, at rest, while holding: the arm's controller is idle at a
+    /// commanded position of its own (it restarted, or was connected to again) and takes a
+    /// motion only from there, so the old hold could never reach it. The robot starts a new
+    /// motion from `q` at rest; what the stream sent before belongs to the motion that ended,
+    /// so the check starts afresh at `q`, as at construction. `q` must be inside the position
+    /// limits: no setpoint outside them, ever.
+    pub fn rehold(&mut self, q: Joints) -> Result<(), StreamerError> {
+        if self.mode != Mode::Holding {
+            return Err(StreamerError::NotHolding { mode: self.mode });
+        }
+        check_position(self.limits, &q)?;
+        self.checker = FciChecker::at_rest(self.limits, &q);
         Ok(())
     }
 

@@ -1,7 +1,8 @@
 //! The body of one arm's real-time thread: one call of [`ArmLoop::tick`] per 1 ms period.
 //!
 //! Per tick, and nothing else: sleep until the absolute deadline, read the arm's state from its
-//! blackboard and validate it, take a command from the supervisor if one is queued, let the
+//! blackboard and validate it, take the hold anew from an arm idle elsewhere ([`crate::rehold`]),
+//! take a command from the supervisor if one is queued, let the
 //! [`Pacer`] say how many setpoints the robot needs (its own clock sets the pace: it reports
 //! what it consumed), let the [`ArmStreamer`] make each (it passes the arm's FCI check before
 //! it is emitted), write them to the setpoint blackboard, and hand records to the supervisor.
@@ -19,16 +20,23 @@ use bilbo_control_core::{
     wait_for_next_tick,
 };
 use bilbo_shm_types::setpoint::SETPOINT_HISTORY;
-use bilbo_shm_types::{Arm, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION};
+use bilbo_shm_types::{
+    Arm, ArmRequest, ArmState, JOINTS, JointSetpoint, Joints, LoopMode, WIRE_VERSION,
+};
 
 use bilbo_recording::SetpointRecord;
 
 use crate::handoff::{ArmShared, PlanBuffer, PlanProgress, RtCommand, RtEvent, Shared, TickRecord};
+use crate::rehold::Rehold;
 
 /// Where setpoints go (the arm's setpoint blackboard).
 pub trait SetpointSink {
     /// Publishes `sp` (latest value).
     fn write(&mut self, sp: &JointSetpoint);
+
+    /// Publishes the daemon's requests to the arm (latest value; a sink without a request
+    /// entry ignores them).
+    fn request(&mut self, _request: &ArmRequest) {}
 }
 
 /// Where arm states come from (the arm's state blackboard).
@@ -60,6 +68,10 @@ pub struct ArmLoop<'a, C: Clock, O: SetpointSink, I: StateSource> {
         [u32; SETPOINT_HISTORY],
     ),
     last_state_seq: u64,
+    /// When to take the hold anew from the arm.
+    rehold: Rehold,
+    /// The recoveries passed on to the arm so far.
+    recover_requests: u64,
     out: O,
     input: I,
     shared: &'a Shared,
@@ -106,6 +118,8 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
                 [0; SETPOINT_HISTORY],
             ),
             last_state_seq: 0,
+            rehold: Rehold::new(),
+            recover_requests: 0,
             out,
             input,
             shared,
@@ -149,9 +163,22 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
 
     fn work(&mut self, wake: &Wake) {
         let fresh_state = self.read_state(wake);
+        if let Some(state) = &fresh_state {
+            self.rehold_if_idle_elsewhere(state);
+        }
         self.take_command(wake);
         self.stream_due(wake, fresh_state);
         self.publish_commanded();
+        self.pass_on_requests();
+    }
+
+    /// 5. The operator's recovery requests, to the arm process (only when there is a new one).
+    fn pass_on_requests(&mut self) {
+        let asked = self.mine().recover_requests.load(Ordering::Relaxed);
+        if asked != self.recover_requests {
+            self.recover_requests = asked;
+            self.out.request(&ArmRequest::recoveries(asked));
+        }
     }
 
     /// 1. The arm's state: the newest, if it is new and valid.
@@ -170,6 +197,26 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
             mine.bad_states.fetch_add(1, Ordering::Relaxed);
         }
         fresh_state
+    }
+
+    /// 1b. An arm idle at a commanded position of its own gets its hold there (see
+    /// [`crate::rehold`]); the streamer refuses a position outside the limits.
+    fn rehold_if_idle_elsewhere(&mut self, state: &ArmState) {
+        let holding = self.streamer.mode() == Mode::Holding;
+        let hold = self.streamer.commanded().q;
+        let Some(q) = self.rehold.observe(state, &hold, holding) else {
+            return;
+        };
+        let mine = self.mine();
+        match self.streamer.rehold(q) {
+            Ok(()) => {
+                let _ = mine.events.push(RtEvent::Reheld { from: hold, to: q });
+            }
+            Err(error) => {
+                self.rehold.refused(q);
+                let _ = mine.events.push(RtEvent::ReholdRefused { at: q, error });
+            }
+        }
     }
 
     /// 2. A command from the supervisor.

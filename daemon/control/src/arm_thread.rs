@@ -16,13 +16,11 @@ use bilbo_shm_types::{Arm, RobotModelCode, ServiceNames};
 use crate::arm_loop::{ArmLoop, StateSource};
 use crate::error::ArmThreadError;
 use crate::handoff::Shared;
+use crate::rehold::STILL_STATES;
 use crate::shm_io::{arm_state_source, setpoint_sink};
 
 /// The 1 kHz period.
 pub const PERIOD_NS: u64 = 1_000_000;
-
-/// Successive arm states with the same commanded position before the streamer holds there.
-const STILL_STATES: u32 = 10;
 
 /// Everything one arm thread needs.
 #[derive(Debug, Clone)]

@@ -286,7 +286,37 @@ impl Daemon {
                 self.fault(&msg, now);
             }
             RtEvent::AtRest => tracing::info!("{} arm: at rest after the stop", arm.name()),
+            RtEvent::Reheld { from, to } => tracing::warn!(
+                "{} arm: idle at a commanded position of its own (a restarted or reconnected \
+                 controller), not at the hold: holding there now ({to:?}; the hold was {from:?})",
+                arm.name()
+            ),
+            RtEvent::ReholdRefused { at, error } => {
+                let msg = format!(
+                    "{} arm is idle at {at:?}, where the daemon cannot hold it: {error}; it takes \
+                     no motion until it is moved inside the limits by hand (guiding mode)",
+                    arm.name()
+                );
+                self.fault(&msg, now);
+            }
         }
+    }
+
+    /// Asks both arm processes for Franka's error recovery (through their threads: see
+    /// [`crate::handoff::ArmShared::recover_requests`]) and says what each reported.
+    fn ask_recovery(&mut self) -> String {
+        let flags = self
+            .arms
+            .shared
+            .arms
+            .each_ref()
+            .map(|a| a.error_flags.load(Ordering::Relaxed));
+        for a in &self.arms.shared.arms {
+            a.recover_requests.fetch_add(1, Ordering::Relaxed);
+        }
+        let text = crate::events::recover_text(flags);
+        tracing::warn!("{text}");
+        text
     }
 
     fn request_stop(&mut self) {
@@ -355,6 +385,8 @@ impl Daemon {
                 Ok("aborting: both arms stop together".to_owned())
             }
             CommandCode::Status => Ok(self.status_line()),
+            CommandCode::Recover if self.runner.running() => Err(CommandRefusal::EpisodeRunning),
+            CommandCode::Recover => Ok(self.ask_recovery()),
             CommandCode::Start => self.start_episode(cmd, now),
         };
         self.reply(request_id, result)

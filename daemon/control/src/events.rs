@@ -31,6 +31,25 @@ pub fn reason_text(reason: &StopReason) -> String {
     }
 }
 
+/// The reply to a `recover` command: what each arm reported when it was asked (`flags`, left
+/// then right; bits as on the wire), named as in [`reason_text`]. An arm without an error is
+/// asked too; it has nothing to recover and does nothing.
+pub fn recover_text(flags: [u64; 2]) -> String {
+    let arm = |name: &str, bits: u64| match ArmErrorFlags::from_bits(bits) {
+        _ if bits == 0 => format!("the {name} arm reports no error (nothing to recover)"),
+        Some(named) => format!(
+            "the {name} arm reports {} (flags {bits:#x})",
+            named.names().collect::<Vec<_>>().join(", ")
+        ),
+        None => format!("the {name} arm reports flags {bits:#x}"),
+    };
+    format!(
+        "recovery asked of both arms: {}; {}",
+        arm("left", flags[0]),
+        arm("right", flags[1])
+    )
+}
+
 /// Where an event belongs: which episode, in which stage, after how many actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EventContext {
@@ -138,6 +157,17 @@ mod tests {
             flags: 0,
         };
         assert_eq!(stop_text(&reason), format!("stopping both arms: {reason}"));
+    }
+
+    #[test]
+    fn a_recover_reply_names_each_arms_errors_or_says_it_has_none() {
+        let t = recover_text([(1 << 25) | (1 << 3), 0]);
+        assert_eq!(
+            t,
+            "recovery asked of both arms: the left arm reports joint_velocity_violation, \
+             communication_constraints_violation (flags 0x2000008); the right arm reports no \
+             error (nothing to recover)"
+        );
     }
 
     #[test]

@@ -100,6 +100,22 @@ pub enum RtEvent {
     },
     /// The stop ended at rest.
     AtRest,
+    /// The arm is idle at a commanded position of its own: the hold was taken anew there
+    /// (see [`crate::rehold`]).
+    Reheld {
+        /// The hold before.
+        from: Joints,
+        /// The arm's commanded position, the hold now.
+        to: Joints,
+    },
+    /// The arm is idle at a commanded position the streamer cannot hold (outside the limits):
+    /// the old hold stays, and the arm takes no motion.
+    ReholdRefused {
+        /// The arm's commanded position.
+        at: Joints,
+        /// Why.
+        error: StreamerError,
+    },
 }
 
 /// One tick of one arm, for the recording and the status. The setpoint is kept as recorded,
@@ -203,6 +219,9 @@ pub struct ArmShared {
     pub realtime: AtomicBool,
     /// Tick records dropped because the supervisor did not drain them in time.
     pub records_dropped: AtomicU64,
+    /// Recoveries the operator asked of the arm so far: the thread passes the count on to the
+    /// arm process (`bilbo_shm_types::ArmRequest`).
+    pub recover_requests: AtomicU64,
     /// Commands to the thread.
     pub commands: ArrayQueue<RtCommand>,
     /// Buffers coming back from the thread.
@@ -237,6 +256,7 @@ impl ArmShared {
             stops: AtomicU64::new(0),
             realtime: AtomicBool::new(false),
             records_dropped: AtomicU64::new(0),
+            recover_requests: AtomicU64::new(0),
             commands: ArrayQueue::new(4),
             returned: ArrayQueue::new(4),
             events: ArrayQueue::new(256),

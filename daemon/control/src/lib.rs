@@ -16,6 +16,7 @@ pub mod handoff;
 pub mod messages;
 pub mod plan_gate;
 pub mod ports;
+pub mod rehold;
 pub mod shm_io;
 pub mod status_board;
 

@@ -1,11 +1,12 @@
-//! The arm threads' iceoryx2 ends: the setpoint blackboard they write and the arm-state
-//! blackboard they read, and how a restarted daemon takes its setpoint blackboards back.
+//! The arm threads' iceoryx2 ends: the setpoint blackboard they write (with its second entry,
+//! the daemon's requests to the arm) and the arm-state blackboard they read, and how a restarted daemon takes its setpoint blackboards back.
 
 use std::time::Duration;
 
+use bilbo_shm_types::arm_request::ARM_REQUEST_KEY;
 use bilbo_shm_types::open::{self, Blackboard};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
-use bilbo_shm_types::{Arm, ArmState, JointSetpoint, ServiceNames};
+use bilbo_shm_types::{Arm, ArmRequest, ArmState, JointSetpoint, ServiceNames};
 use iceoryx2::node::Node;
 use iceoryx2::port::reader::{EntryHandle, Reader};
 use iceoryx2::port::writer::{EntryHandleMut, Writer};
@@ -60,10 +61,29 @@ impl<V: Copy + ZeroCopySend + 'static> BoardWriter<V> {
     pub fn write(&mut self, value: V) {
         self.entry.update_with_copy(value);
     }
+
+    /// This writer's handle of another entry of the board, `key` of type `W` (`name` says
+    /// which board, for the error). Keep it in a field declared before this one: an entry must
+    /// not outlive its port.
+    pub fn other_entry<W: Copy + ZeroCopySend + 'static>(
+        &self,
+        key: u32,
+        name: &'static str,
+    ) -> Result<EntryHandleMut<ipc::Service, u32, W>, BoardError> {
+        self._writer
+            .entry::<W>(&key)
+            .map_err(|source| BoardError::WriterEntry {
+                board: name,
+                source,
+            })
+    }
 }
 
-/// The setpoint blackboard's writer end.
-pub struct BlackboardSink(BoardWriter<JointSetpoint>);
+/// The setpoint blackboard's writer end, with its request entry (dropped before the writer).
+pub struct BlackboardSink {
+    request: EntryHandleMut<ipc::Service, u32, ArmRequest>,
+    setpoint: BoardWriter<JointSetpoint>,
+}
 
 impl std::fmt::Debug for BlackboardSink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -79,7 +99,11 @@ impl std::fmt::Debug for BlackboardSource {
 
 impl SetpointSink for BlackboardSink {
     fn write(&mut self, sp: &JointSetpoint) {
-        self.0.write(*sp);
+        self.setpoint.write(*sp);
+    }
+
+    fn request(&mut self, request: &ArmRequest) {
+        self.request.update_with_copy(*request);
     }
 }
 
@@ -108,11 +132,11 @@ pub fn setpoint_sink(
     mut give_up: impl FnMut() -> bool,
 ) -> Result<BlackboardSink, ArmThreadError> {
     let attempt = || -> Result<BlackboardSink, BoardError> {
+        const BOARD: &str = "setpoint blackboard";
         let board = open::create_setpoint_blackboard(node, names, arm)?;
-        Ok(BlackboardSink(BoardWriter::attach(
-            board,
-            "setpoint blackboard",
-        )?))
+        let setpoint = BoardWriter::attach(board, BOARD)?;
+        let request = setpoint.other_entry::<ArmRequest>(ARM_REQUEST_KEY, BOARD)?;
+        Ok(BlackboardSink { request, setpoint })
     };
     loop {
         match attempt() {

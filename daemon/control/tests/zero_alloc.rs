@@ -131,3 +131,66 @@ fn a_streaming_tick_a_stop_and_holding_make_no_heap_allocation() {
     // It ended at rest, holding.
     assert!(arm_loop.streamer().commanded().is_at_rest());
 }
+
+/// An arm that follows the hold, then comes back idle at a commanded position of its own (a
+/// restarted controller).
+struct BackElsewhere {
+    seq: u64,
+    back_at: u64,
+}
+
+/// Where the restarted controller is idle.
+const BACK: Joints = [0.0, -0.3, 0.0, -2.0, 0.0, 1.9, 0.6];
+
+impl StateSource for BackElsewhere {
+    fn read(&mut self) -> ArmState {
+        self.seq += 1;
+        let back = self.seq >= self.back_at;
+        ArmState {
+            mode: if back { ArmMode::Idle } else { ArmMode::Moving }.code(),
+            q: if back { BACK } else { START },
+            q_commanded: if back { BACK } else { START },
+            last_setpoint_seq: if back { 0 } else { self.seq.saturating_sub(1) },
+            ..FreshState { seq: self.seq - 1 }.read()
+        }
+    }
+}
+
+#[test]
+fn taking_the_hold_anew_from_an_arm_back_elsewhere_makes_no_heap_allocation() {
+    let limits = bilbo_config::defaults().unwrap().arm_limits().0;
+    let stop = StopSettings::worst_case(&[&limits], StopDynamics::default());
+    let streamer = ArmStreamer::new(&limits, START, stop).unwrap();
+    let shared = Shared::default();
+    let clock = SimClock::new(0);
+    let sink = LastSetpoint {
+        last: None,
+        written: 0,
+    };
+    let mut arm_loop = ArmLoop::new(
+        Arm::Left,
+        &clock,
+        Schedule::new(0, 1_000_000).unwrap(),
+        LoopStats::new(1_000_000, 1_000_000).unwrap(),
+        streamer,
+        sink,
+        BackElsewhere {
+            seq: 0,
+            back_at: 400,
+        },
+        &shared,
+    );
+    for _ in 0..300 {
+        arm_loop.tick();
+    }
+    let n = allocations_in(|| {
+        for _ in 0..500 {
+            arm_loop.tick();
+        }
+        while shared.arms[0].records.pop().is_some() {}
+        while shared.arms[0].events.pop().is_some() {}
+    });
+    assert_eq!(n, 0, "heap allocations in 500 ticks around a re-hold");
+    // It did take the hold anew.
+    assert_eq!(arm_loop.sink().last.unwrap().q, BACK);
+}

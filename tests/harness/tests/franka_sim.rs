@@ -368,10 +368,21 @@ impl Arms {
 
     /// Publishes `left` and `right` as plan 7 for robots `models` and executes it.
     fn execute(&mut self, left: &[Joints], right: &[Joints], models: [RobotModelCode; 2]) {
+        self.execute_plan(7, left, right, models);
+    }
+
+    /// [`Arms::execute`] as plan `plan_id`.
+    fn execute_plan(
+        &mut self,
+        plan_id: u64,
+        left: &[Joints],
+        right: &[Joints],
+        models: [RobotModelCode; 2],
+    ) {
         let samples = to_samples(left, right);
         let header = trajectory_header(
-            7,
-            7,
+            plan_id,
+            plan_id,
             samples.len() as u32,
             PlanKind::DynamicPrimitive,
             MethodCode::Opt,
@@ -702,4 +713,168 @@ fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64
             best.map(|(d, at)| (plan, d, at))
         })
         .collect()
+}
+
+/// The restarted simulator's move: plan 8, after the interrupted plan 1.
+const AFTER_RESTART: u64 = 8;
+
+/// franka-sim is killed while both arms move; the daemon stops the right arm and keeps
+/// running, `bilbo-arm` keeps running and connects again once the simulator is back on the
+/// same port (a fresh controller, idle at its initial pose); the daemon takes its hold anew
+/// there, and a verified move reaches the new robot sample for sample, without a reflex and
+/// without restarting anything.
+#[test]
+fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_restarting_the_daemon()
+{
+    let Some((_dir, mut sim)) = left_sim("franka_sim_restarted") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let mut a = Arms::start(&left_on(&sim));
+    let (ql, qr) = (a.commanded_q(Arm::Left), a.commanded_q(Arm::Right));
+    // A slow move on both arms (20 s of samples), killed part-way.
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 20.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 20.0);
+    let before = a.s.status().unwrap();
+    a.execute_plan(1, &left, &right, [RobotModelCode::Fr3, RobotModelCode::Fr3]);
+    a.s.wait_for("both arms moving", Duration::from_secs(300), |s| {
+        s.status()
+            .is_some_and(|st| st.arms.iter().all(|x| x.plan_id == 1 && x.sample > 1000))
+    });
+    sim.kill();
+    let mut stopped = None;
+    a.s.wait_for(
+        "the right arm stopped on the left arm's loss",
+        Duration::from_secs(300),
+        |s| {
+            stopped = s
+                .status()
+                .filter(|st| right_stopped_for(st, &before, "left arm state is stale"));
+            stopped.is_some()
+        },
+    );
+    let st = stopped.unwrap();
+    assert_ne!(st.arms[1].finished_plan_id, 1, "stopped in its move");
+    eprintln!("daemon: {}", st.last_fault.as_str().unwrap_or(""));
+    // Nothing ended: the daemon and both arm processes run on.
+    let (control, left_arm) = (a.control, a.arms[0]);
+    assert!(a.s.proc(control).running(), "the daemon runs on");
+    assert!(
+        a.s.proc(left_arm).running(),
+        "bilbo-arm left runs on\n{}",
+        a.s.logs()
+    );
+    let old_hold = a.commanded_q(Arm::Left);
+    sim.restart();
+    // Back: the arm process connects again, the daemon holds at the robot's own pose, the
+    // robot takes that hold (moving, at rest there), and the latched fault clears.
+    let mut back = None;
+    a.s.wait_for(
+        "the left arm back, following the daemon's new hold",
+        Duration::from_secs(300),
+        |s| {
+            let state = ArmStateWatch::open(s, Arm::Left).get();
+            let clear = s
+                .status()
+                .and_then(|st| st.last_fault.as_str().map(|f| !f.starts_with("latched")))
+                .unwrap_or(false);
+            back = state.filter(|x| {
+                clear && x.mode == bilbo_shm_types::ArmMode::Moving.code() && x.error_flags == 0
+            });
+            back.is_some()
+        },
+    );
+    let ql = back.unwrap().q_commanded;
+    assert_ne!(ql, old_hold, "the restarted robot is at its own pose");
+    let qr = a.commanded_q(Arm::Right);
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 2.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 2.0);
+    a.execute_plan(
+        AFTER_RESTART,
+        &left,
+        &right,
+        [RobotModelCode::Fr3, RobotModelCode::Fr3],
+    );
+    a.s.wait_for(
+        "the move after the restart to finish on both arms",
+        Duration::from_secs(300),
+        |s| {
+            s.status().is_some_and(|st| {
+                st.arms.iter().all(|x| {
+                    x.finished_plan_id == AFTER_RESTART && x.mode == LoopMode::Holding.code()
+                })
+            })
+        },
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let log = sim.log_text();
+    let arm_log = a.s.proc(left_arm).log_text();
+    let records = a.stop();
+    // The left robot after the restart: from its first command, the new hold at its own pose
+    // (what was sent while it was away or not yet held never reached it), the verified stream
+    // exactly, and plan 8 bit for bit.
+    let (received, cmd, rejoins) = &records[0];
+    let k = cmd
+        .iter()
+        .position(|x| x.q == ql)
+        .expect("the restarted robot was commanded its new hold");
+    let (head, tail) = cmd.split_at(k);
+    assert!(
+        tail[0].seq > head.last().map_or(0, |x| x.seq) + 1,
+        "setpoints of the old hold were passed over, not sent to the restarted robot"
+    );
+    let tail_rejoins: Vec<RejoinRecord> = rejoins
+        .iter()
+        .filter(|r| r.seq >= tail[0].seq)
+        .copied()
+        .collect();
+    let c = check_commanded_rejoined(
+        received,
+        tail,
+        &tail_rejoins,
+        "left (franka-sim, restarted)",
+    );
+    let by_seq: std::collections::HashMap<u64, _> = received.iter().map(|r| (r.seq, r)).collect();
+    let on_plan: Vec<Joints> = tail
+        .iter()
+        .filter(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
+        .map(|x| x.q)
+        .collect();
+    if c.runs == 0 {
+        assert_eq!(
+            on_plan, left,
+            "left: the restarted robot got the verified trajectory"
+        );
+    }
+    let limits = fr3_limits();
+    for (part, what) in [
+        (head, "left, before the kill"),
+        (tail, "left, after the restart"),
+    ] {
+        let stream: Vec<(u64, Joints)> = part.iter().map(|x| (x.seq, x.q)).collect();
+        check_sent(&stream, &limits.0, what).unwrap();
+    }
+    // The right arm: its move, its stop, its hold, the move after, all verified, in order.
+    let (received, cmd, _) = &records[1];
+    let r = check_commanded(received, cmd, "right (sim)");
+    assert_eq!(r.plans.get(&AFTER_RESTART), Some(&right.len()));
+    let stream: Vec<(u64, Joints)> = cmd.iter().map(|x| (x.seq, x.q)).collect();
+    check_sent(&stream, &limits.1, "right (sim), as commanded").unwrap();
+    // Neither simulator run refused anything (the killed one said nothing more).
+    let complaints = simulator_complaints(&log);
+    assert!(
+        complaints.is_empty(),
+        "franka-sim complained:\n{}",
+        complaints.join("\n")
+    );
+    assert!(
+        arm_log.contains("connected to the robot at") && arm_log.contains("lost the robot"),
+        "bilbo-arm reported the loss and the reconnect:\n{arm_log}"
+    );
+    eprintln!(
+        "left (franka-sim, restarted): {} robot cycles without a command, {} samples sent corrected",
+        c.commanded.cycles_without, c.corrected
+    );
+    eprintln!("franka-sim: {}", franka_sim::SimPace::of(&log));
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }

@@ -7,6 +7,12 @@
 //! 1 kHz loop; the `franka` backend is paced by the robot (its `read_state` blocks on the
 //! robot's packet). A limit violation stops the arm with the Franka error name, exactly as the
 //! controller would; the state reports it and bilbo-control stops the other arm.
+//!
+//! A franka backend that loses its robot (the controller restarted, a simulator killed) does
+//! not end: it stops publishing its state, so the daemon's supervisor stops both arms on the
+//! state's age, and connects again on the backoff of [`bilbo_arm::reconnect`]. Connected
+//! again, it sends the robot nothing until the daemon's stream holds at the robot's own
+//! commanded position ([`bilbo_arm::await_hold`]).
 
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -15,7 +21,8 @@ use std::time::Duration;
 
 use bilbo_arm::ArmError;
 use bilbo_arm::{
-    ArmDriver, IntakeSettings, IntakeStep, JitterBuffer, Rejoin, RejoinOutcome, RobotHistory,
+    ArmDriver, AwaitHold, FrankaConfig, FrankaRobot, IntakeSettings, IntakeStep, JitterBuffer,
+    Reconnect, ReconnectPolicy, RecoverRequests, Rejoin, RejoinOutcome, RobotHistory,
     SetpointIntake, SimConfig, SimDriver, StreamRecovery, wire,
 };
 use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
@@ -25,10 +32,12 @@ use bilbo_process::{
     HeartbeatSender, NodeError, SignalError, StackArgs, StackArgsError, Termination, create_node,
     monotonic_ns,
 };
+use bilbo_shm_types::arm_request::ARM_REQUEST_KEY;
 use bilbo_shm_types::open::{self, OpenError};
 use bilbo_shm_types::setpoint::BLACKBOARD_KEY;
 use bilbo_shm_types::{
-    Arm, ArmBackend, HealthStatus, JointSetpoint, ProcessKind, RobotModelCode, ServiceNames,
+    Arm, ArmBackend, ArmRequest, HealthStatus, JointSetpoint, ProcessKind, RobotModelCode,
+    ServiceNames,
 };
 use clap::{Parser, ValueEnum};
 use iceoryx2::port::reader::EntryHandle;
@@ -123,6 +132,8 @@ enum ArmProcessError {
         #[source]
         source: Box<ArmError>,
     },
+    #[error(transparent)]
+    Reconnect(#[from] bilbo_arm::ReconnectPolicyError),
     #[error("cannot spawn the heartbeat thread: {0}")]
     Spawn(#[source] std::io::Error),
     #[error("{arm} arm state blackboard: cannot create ({create}) nor open ({open})")]
@@ -197,9 +208,11 @@ fn run(args: &Args) -> Result<(), ArmProcessError> {
             };
             let mut driver =
                 SimDriver::new(&limits, arm_config.start_q, sim).map_err(arm_error(arm))?;
-            let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Sim, &limits)?;
+            let mut loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Sim, &limits)?;
+            loop_.realtime();
             let period_ns = sim_period_ns(arm_config.sim_clock_rate);
-            loop_.run(&mut driver, Some(period_ns), &termination, &health)
+            let ran = loop_.run(&mut driver, Some(period_ns), &termination, &health);
+            ran.and(loop_.finish())
         }
         ArmBackendKind::Franka => {
             let mut fc = bilbo_arm::FrankaConfig::new(arm_config.address.clone(), arm_config.robot);
@@ -207,21 +220,90 @@ fn run(args: &Args) -> Result<(), ArmProcessError> {
                 RealtimePolicy::Enforce => franka::RealtimeConfig::Enforce,
                 RealtimePolicy::Ignore => franka::RealtimeConfig::Ignore,
             };
-            let robot = bilbo_arm::FrankaRobot::connect(&fc).map_err(|source| {
-                ArmProcessError::Connect {
-                    arm: arm.name(),
-                    address: arm_config.address.clone(),
-                    source: Box::new(source),
-                }
+            // The first connection fails fast, naming why: a robot that was never reached is
+            // a configuration to fix, not a robot to wait for.
+            let robot = FrankaRobot::connect(&fc).map_err(|source| ArmProcessError::Connect {
+                arm: arm.name(),
+                address: arm_config.address.clone(),
+                source: Box::new(source),
             })?;
-            let mut driver = robot.driver();
-            let loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Franka, &limits)?;
-            loop_.run(&mut driver, None, &termination, &health)
+            let mut loop_ = ArmProcess::new(args, &names, arm, model, ArmBackend::Franka, &limits)?;
+            loop_.realtime();
+            let ran = run_franka(&mut loop_, robot, &fc, &termination, &health);
+            ran.and(loop_.finish())
         }
     };
     termination.request();
     let _ = beat.join();
     result
+}
+
+/// The franka loop, around the robot's connection: a lost robot is connected to again (see
+/// the module docs) until termination.
+fn run_franka(
+    loop_: &mut ArmProcess<'_>,
+    mut robot: FrankaRobot,
+    fc: &FrankaConfig,
+    termination: &Termination,
+    health: &Health,
+) -> Result<(), ArmProcessError> {
+    let mut link = Reconnect::connected_at(ReconnectPolicy::default(), monotonic_ns())?;
+    loop {
+        let lost = {
+            let mut driver = robot.driver();
+            match loop_.run(&mut driver, None, termination, health) {
+                Ok(()) => return Ok(()),
+                Err(ArmProcessError::Arm { source, .. }) if source.is_robot_link() => source,
+                Err(e) => return Err(e),
+            }
+        };
+        link.lost(monotonic_ns());
+        loop_.robot_lost(&lost);
+        match reconnect(fc, &mut link, termination, loop_.arm) {
+            Some(r) => {
+                robot = r;
+                loop_.reconnected(robot.address());
+            }
+            None => return Ok(()),
+        }
+    }
+}
+
+/// Connects to the robot again on `link`'s backoff; `None`: termination was asked for first.
+fn reconnect(
+    fc: &FrankaConfig,
+    link: &mut Reconnect,
+    termination: &Termination,
+    arm: Arm,
+) -> Option<FrankaRobot> {
+    loop {
+        if termination.requested().is_some() {
+            return None;
+        }
+        let now = monotonic_ns();
+        if let Some(wait) = link.wait_ns(now).filter(|&w| w > 0) {
+            // In short steps, so that a termination is not kept waiting by the backoff.
+            std::thread::sleep(Duration::from_nanos(wait.min(50_000_000)));
+            continue;
+        }
+        match FrankaRobot::connect(fc) {
+            Ok(robot) => {
+                link.reconnected(monotonic_ns());
+                return Some(robot);
+            }
+            Err(e) => {
+                link.failed(monotonic_ns());
+                let n = link.failures();
+                if n == 1 || n.is_multiple_of(10) {
+                    tracing::warn!(
+                        "{} arm: the robot at {} is not back yet (attempt {n}): {e}",
+                        arm.name(),
+                        fc.address
+                    );
+                }
+            }
+        }
+    }
 }
 
 /// The simulated robot's cycle at `rate` times the nominal 1 kHz (validated by the config to
@@ -332,11 +414,13 @@ fn state_blackboard(
     }
 }
 
-/// The setpoint blackboard's reader side (kept together: the entry lives as long as its port).
+/// The setpoint blackboard's reader side (kept together: the entry lives as long as its port),
+/// with the daemon's requests (`None` from a daemon without them).
 type SetpointEnds = (
     open::Blackboard<ipc::Service>,
     iceoryx2::port::reader::Reader<ipc::Service, u32>,
     EntryHandle<ipc::Service, u32, JointSetpoint>,
+    Option<EntryHandle<ipc::Service, u32, ArmRequest>>,
 );
 
 /// One setpoint given to the driver: its seq (in the daemon's numbering), the arm's cycle,
@@ -372,6 +456,29 @@ struct ArmProcess<'a> {
     /// The arm's cycle of the last setpoint given to the driver.
     last_sent_tick: Option<u64>,
     _limits: &'a JointLimits,
+    /// The loop's counts and stream state, kept across a robot's reconnect.
+    cycle: Cycle,
+    /// What a robot connected to again (or recovered) may be sent first.
+    await_hold: AwaitHold,
+    /// The daemon's recovery requests.
+    requests: RecoverRequests,
+}
+
+/// What the loop keeps from one robot connection to the next: the state's and the cycles'
+/// numbering (the daemon sees one arm whose state went stale for a while, not a new one), the
+/// setpoint stream and its recovery rule.
+struct Cycle {
+    /// The published state's `seq`.
+    seq: u64,
+    /// The arm's cycle count.
+    tick: u64,
+    intake: SetpointIntake,
+    recovery: StreamRecovery,
+    /// Whether the current fault has been logged.
+    faulted: bool,
+    /// The robot's clock (ms) at the last state while a motion ran, for a driver that paces
+    /// the loop.
+    robot_ms: Option<u64>,
 }
 
 impl<'a> ArmProcess<'a> {
@@ -424,6 +531,16 @@ impl<'a> ArmProcess<'a> {
             rejoin: (backend == ArmBackend::Franka).then(|| Rejoin::new(limits)),
             last_sent_tick: None,
             _limits: limits,
+            cycle: Cycle {
+                seq: 0,
+                tick: 0,
+                intake: SetpointIntake::new(IntakeSettings::default()),
+                recovery: StreamRecovery::new(),
+                faulted: false,
+                robot_ms: None,
+            },
+            await_hold: AwaitHold::new(),
+            requests: RecoverRequests::new(),
         })
     }
 
@@ -441,24 +558,28 @@ impl<'a> ArmProcess<'a> {
         let Ok(entry) = reader.entry::<JointSetpoint>(&BLACKBOARD_KEY) else {
             return false;
         };
+        let requests = reader.entry::<ArmRequest>(&ARM_REQUEST_KEY).ok();
+        self.requests.connected();
         self.jitter.reset();
         if let Some(r) = &mut self.rejoin {
             r.clear();
         }
-        self.setpoint_in = Some((board, reader, entry));
+        self.setpoint_in = Some((board, reader, entry, requests));
         true
     }
 
     /// Reads the newest setpoint through the intake (connecting first if need be) and stores
     /// everything it hands on, in order, in the jitter buffer (and the record).
-    fn intake(&mut self, tick: u64, intake: &mut SetpointIntake) {
+    fn intake(&mut self, tick: u64) {
+        let intake = &mut self.cycle.intake;
         if !intake.is_connected() {
             if !tick.is_multiple_of(10) || !self.connect_setpoints() {
                 return;
             }
-            intake.connected(tick);
+            self.cycle.intake.connected(tick);
         }
-        let Some((_, _, entry)) = &self.setpoint_in else {
+        let intake = &mut self.cycle.intake;
+        let Some((_, _, entry, _)) = &self.setpoint_in else {
             return;
         };
         let sp = *entry.get();
@@ -536,6 +657,46 @@ impl<'a> ArmProcess<'a> {
         Ok(())
     }
 
+    /// Whether the daemon asks for a recovery now (a new request, see
+    /// [`bilbo_arm::recover_request`]).
+    fn recovery_asked(&mut self) -> bool {
+        let Some((_, _, _, Some(entry))) = &self.setpoint_in else {
+            return false;
+        };
+        let request = *entry.get();
+        request.validate().is_ok() && self.requests.read(request.recover)
+    }
+
+    /// Franka's error recovery, asked for by the daemon (the operator's `bilboctl recover`).
+    /// An arm without an error has nothing to recover. Recovered, the robot is idle where the
+    /// reflex left it: it takes a motion again only from there, once the daemon holds there
+    /// ([`bilbo_arm::await_hold`]). A recovery the robot refuses is reported and changes
+    /// nothing: the arm stays in error, the daemon's stop stays in force.
+    fn recover_on_request<D: ArmDriver>(&mut self, driver: &mut D, state: &bilbo_arm::ArmState) {
+        let arm = self.arm.name();
+        if state.mode != bilbo_arm::ArmMode::Error && !state.errors.any() {
+            tracing::info!("{arm} arm: recovery asked; it reports no error, so nothing to do");
+            return;
+        }
+        let what = state
+            .fault
+            .as_ref()
+            .map_or_else(|| state.errors.to_string(), ToString::to_string);
+        match driver.recover() {
+            Ok(()) => {
+                self.await_hold.await_new_hold();
+                tracing::warn!(
+                    "{arm} arm: recovered from {what} on the daemon's request; it is sent \
+                     nothing until the daemon holds where it is commanded now"
+                );
+            }
+            Err(e) => tracing::error!(
+                "{arm} arm: automatic_error_recovery failed: {e} (is the user stop released? \
+                 the arm stays in error)"
+            ),
+        }
+    }
+
     /// One robot cycle's command: the setpoint due at `tick` from the jitter buffer (or
     /// nothing: the robot extrapolates and counts a lost packet). After robot cycles without a
     /// command during a motion (the loop was late, or nothing was due), the franka backend's
@@ -546,12 +707,16 @@ impl<'a> ArmProcess<'a> {
         driver: &mut D,
         tick: u64,
         state: &bilbo_arm::ArmState,
-        intake: &SetpointIntake,
-        recovery: &mut StreamRecovery,
     ) -> Result<(), ArmProcessError> {
-        let mut due = self.jitter.pop_for_tick(tick);
+        let mut due = self
+            .jitter
+            .pop_for_tick(tick)
+            .filter(|sp| self.await_hold.admit(&sp.q, state));
+        let intake = &self.cycle.intake;
         if let Some(sp) = &mut due {
-            recovery.executed(intake.generation(), state.mode);
+            self.cycle
+                .recovery
+                .executed(intake.generation(), state.mode);
             if let Some(rejoin) = &mut self.rejoin {
                 if state.mode == bilbo_arm::ArmMode::Moving
                     && let Some(last) = self.last_sent_tick
@@ -598,16 +763,8 @@ impl<'a> ArmProcess<'a> {
         driver.command(due.as_ref()).map_err(arm_error(self.arm))
     }
 
-    /// The loop: `Some(period)` paces it here on an absolute-deadline clock of that period
-    /// (the simulated robot's own clock); `None` leaves the pace to the driver (a real robot's
-    /// `read_state` blocks on its next state packet).
-    fn run<D: ArmDriver>(
-        mut self,
-        driver: &mut D,
-        period_here: Option<u64>,
-        termination: &Termination,
-        health: &Health,
-    ) -> Result<(), ArmProcessError> {
+    /// The arm loop's real-time settings, once, on the thread that runs it.
+    fn realtime(&self) {
         let report = rt::apply_to_current_thread(&RtSettings {
             fifo_priority: (self.rt_priority > 0).then_some(self.rt_priority),
             cpu: None,
@@ -616,32 +773,63 @@ impl<'a> ArmProcess<'a> {
         for w in &report.warnings {
             tracing::warn!("{} arm: {w}", self.arm.name());
         }
+    }
+
+    /// The robot's connection failed (`error`): what waits for it is void, and its state is
+    /// no longer published until it is back.
+    fn robot_lost(&mut self, error: &bilbo_arm::ArmError) {
+        tracing::error!(
+            "{} arm: lost the robot: {error}; its state is no longer published (the daemon \
+             stops both arms on its age), and the robot is connected to again once it answers",
+            self.arm.name()
+        );
+        self.jitter.reset();
+        if let Some(r) = &mut self.rejoin {
+            r.clear();
+        }
+        self.last_sent_tick = None;
+        self.cycle.robot_ms = None;
+    }
+
+    /// Connected to the robot at `address` again.
+    fn reconnected(&mut self, address: &str) {
+        self.await_hold.await_new_hold();
+        tracing::warn!(
+            "{} arm: connected to the robot at {address} again; it is sent nothing until the \
+             daemon holds at the robot's own commanded position",
+            self.arm.name()
+        );
+    }
+
+    /// The loop: `Some(period)` paces it here on an absolute-deadline clock of that period
+    /// (the simulated robot's own clock); `None` leaves the pace to the driver (a real robot's
+    /// `read_state` blocks on its next state packet). It returns at termination, or with the
+    /// driver's error.
+    fn run<D: ArmDriver>(
+        &mut self,
+        driver: &mut D,
+        period_here: Option<u64>,
+        termination: &Termination,
+        health: &Health,
+    ) -> Result<(), ArmProcessError> {
         let clock = MonotonicClock;
         let mut schedule = Schedule::new(monotonic_ns(), period_here.unwrap_or(1_000_000))?;
-        let mut seq = 0u64;
-        let mut tick = 0u64;
-        let mut intake = SetpointIntake::new(IntakeSettings::default());
-        let mut recovery = StreamRecovery::new();
-        let mut faulted = false;
-        // The robot's clock (ms) at the last state while a motion ran, for a driver that paces
-        // the loop.
-        let mut robot_ms: Option<u64> = None;
         health.state.store(1, Ordering::Relaxed);
         while termination.requested().is_none() {
             let state = if period_here.is_some() {
                 let wake = wait_for_next_tick(&clock, &mut schedule);
                 // First what arrived (with the history of what this process missed while it
                 // was not running), then the robot cycles it owes.
-                self.intake(wake.tick, &mut intake);
+                self.intake(wake.tick);
                 // The simulated arm's time is its cycle count: a stall of this process that
                 // skipped periods must still pass as that many robot cycles (the real robot
                 // does not stall with the PC; it extrapolates the packets it did not get), so
                 // run them — with what the jitter buffer holds for them, or nothing.
                 for skipped in (wake.tick - wake.skipped)..wake.tick {
                     let state = driver.read_state().map_err(arm_error(self.arm))?;
-                    self.command(driver, skipped, &state, &intake, &mut recovery)?;
+                    self.command(driver, skipped, &state)?;
                 }
-                tick = wake.tick;
+                self.cycle.tick = wake.tick;
                 driver.read_state().map_err(arm_error(self.arm))?
             } else {
                 // The robot's state opens the cycle (it blocks until the robot's packet); then
@@ -651,36 +839,36 @@ impl<'a> ArmProcess<'a> {
                 // a step backwards. Outside a motion (and across its start, which takes a
                 // command exchange) no cycle waits for a command.
                 let state = driver.read_state().map_err(arm_error(self.arm))?;
-                tick += match robot_ms {
+                self.cycle.tick += match self.cycle.robot_ms {
                     Some(last) if state.tick > last => state.tick - last,
                     _ => 1,
                 };
-                robot_ms = (state.mode == bilbo_arm::ArmMode::Moving).then_some(state.tick);
-                self.intake(tick, &mut intake);
+                self.cycle.robot_ms =
+                    (state.mode == bilbo_arm::ArmMode::Moving).then_some(state.tick);
+                self.intake(self.cycle.tick);
                 state
             };
-            if recovery.recover_now(intake.generation(), &state) {
+            if self.recovery_asked() {
+                self.recover_on_request(driver, &state);
+            }
+            let generation = self.cycle.intake.generation();
+            if self.cycle.recovery.recover_now(generation, &state) {
                 // Takes effect from this cycle's command on (the state below is the one the
                 // cycle opened with; the next shows the arm idle).
                 self.recover_for_new_stream(driver, &state)?;
             }
-            seq += 1;
-            self.publish_state(&state, seq, &intake, health, &mut faulted);
-            self.command(driver, tick, &state, &intake, &mut recovery)?;
+            self.cycle.seq += 1;
+            self.publish_state(&state, health);
+            self.command(driver, self.cycle.tick, &state)?;
         }
-        self.finish(&intake)
+        Ok(())
     }
 
     /// The arm's state to the daemon (in the current stream's numbering), a line when it
     /// faults, and the health the heartbeat reports.
-    fn publish_state(
-        &mut self,
-        state: &bilbo_arm::ArmState,
-        seq: u64,
-        intake: &SetpointIntake,
-        health: &Health,
-        faulted: &mut bool,
-    ) {
+    fn publish_state(&mut self, state: &bilbo_arm::ArmState, health: &Health) {
+        let (seq, intake) = (self.cycle.seq, &self.cycle.intake);
+        let faulted = &mut self.cycle.faulted;
         let now = monotonic_ns();
         let mut out = wire::arm_state(state, self.arm, self.model, self.backend, seq, now);
         // In the current stream's numbering (0: none of it consumed yet): the daemon paces
@@ -713,13 +901,15 @@ impl<'a> ArmProcess<'a> {
     }
 
     /// The last line and the `--record` / `--record-commanded` files.
-    fn finish(&self, intake: &SetpointIntake) -> Result<(), ArmProcessError> {
+    fn finish(&self) -> Result<(), ArmProcessError> {
         tracing::info!(
-            "{} arm: terminating (intake {:?}; jitter buffer {:?}; rejoins {:?})",
+            "{} arm: terminating (intake {:?}; jitter buffer {:?}; rejoins {:?}; setpoints \
+             passed over after a reconnect {})",
             self.arm.name(),
-            intake.counters(),
+            self.cycle.intake.counters(),
             self.jitter.stats(),
-            self.rejoin.as_ref().map(Rejoin::stats)
+            self.rejoin.as_ref().map(Rejoin::stats),
+            self.await_hold.passed_over()
         );
         if let Some((path, buf)) = &self.record {
             write_record(path, buf).map_err(|source| ArmProcessError::Record {
