@@ -12,10 +12,15 @@
 //! (`bilbo_control::rehold`) — every setpoint is passed over, and counted. Nothing reaches the
 //! robot meanwhile: it stays idle, and an idle robot counts no lost packets.
 //!
-//! Exact equality is right here: the daemon's hold is the very `f64`s the arm reported.
+//! "Exactly" is within [`START_TOLERANCE`] (1e-9 rad) per joint, the tolerance of a plan's
+//! start: the daemon's hold is the very `f64`s the arm reported, but a robot recovered from a
+//! reflex may report a commanded position that moves by about 1e-20 rad from one state to the
+//! next (franka-sim does), so the `q_d` of the cycle the hold arrives in is not always the one
+//! the daemon held at.
 //!
 //! Pure and allocation-free: the caller passes the setpoint and the state of the cycle.
 
+use bilbo_control_core::streamer::START_TOLERANCE;
 use bilbo_trajectory::Joints;
 
 use crate::state::{ArmMode, ArmState};
@@ -45,7 +50,11 @@ impl AwaitHold {
         if !self.awaiting {
             return true;
         }
-        if state.mode == ArmMode::Idle && *q == state.q_d {
+        let at_q_d = q
+            .iter()
+            .zip(&state.q_d)
+            .all(|(a, b)| (a - b).abs() <= START_TOLERANCE);
+        if state.mode == ArmMode::Idle && at_q_d {
             self.awaiting = false;
             return true;
         }
@@ -87,11 +96,13 @@ mod tests {
         assert!(!g.admit(&OLD, &idle));
         assert!(!g.admit(&OLD, &idle));
         assert!(g.is_awaiting());
-        // Within a rounding error is not the robot's pose: only the reported bits are.
+        // Off by more than the tolerance is not the robot's pose; within it is.
+        let mut off = NEW;
+        off[3] += 1e-6;
+        assert!(!g.admit(&off, &idle));
         let mut near = NEW;
-        near[3] = f64::from_bits(NEW[3].to_bits() + 1);
-        assert!(!g.admit(&near, &idle));
-        assert!(g.admit(&NEW, &idle));
+        near[0] += 1e-12;
+        assert!(g.admit(&near, &idle));
         assert!(!g.is_awaiting());
         // Then the stream is the robot's to judge again.
         assert!(g.admit(&OLD, &idle));

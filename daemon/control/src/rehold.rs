@@ -12,13 +12,18 @@
 //!
 //! Only when the daemon is holding too (not streaming a plan, not stopping), and only once the
 //! arm's commanded position has stood still for [`STILL_STATES`] fresh states, as when the arm
-//! thread takes its first hold (an arm that just connected may still be settling). What the
+//! thread takes its first hold (an arm that just connected may still be settling). "Still" and
+//! "at the hold" are within [`START_TOLERANCE`] (1e-9 rad) per joint, the tolerance a plan's
+//! start has: franka-sim, recovered from a reflex, reports a commanded position that moves by
+//! about 1e-20 rad from state to state (the arm process takes a setpoint that close to the
+//! robot's own as its start, `bilbo_arm::await_hold`). What the
 //! new hold must pass is the streamer's ([`bilbo_control_core::ArmStreamer::rehold`]): inside
 //! the position limits. A position that fails is not tried again until the arm reports another
 //! one, so a refusal is reported once.
 //!
 //! Pure and allocation-free: it runs on the 1 kHz path.
 
+use bilbo_control_core::streamer::START_TOLERANCE;
 use bilbo_shm_types::{ArmMode, ArmState, Joints};
 
 /// Fresh states with the same commanded position before the hold moves there (the arm
@@ -44,23 +49,25 @@ impl Rehold {
     /// in `Holding`): `Some(q)` when the hold is to be taken anew at `q`.
     pub fn observe(&mut self, state: &ArmState, hold: &Joints, holding: bool) -> Option<Joints> {
         let idle = state.mode == ArmMode::Idle.code();
-        if !(holding && idle) || state.q_commanded == *hold {
+        if !(holding && idle) || within(&state.q_commanded, hold) {
             self.idle_at = None;
             return None;
         }
         let q = state.q_commanded;
-        if self.refused == Some(q) {
+        if self.refused.is_some_and(|r| within(&q, &r)) {
             return None;
         }
-        let still = match self.idle_at {
-            Some((at, n)) if at == q => n + 1,
-            _ => 0,
+        // Still: within the tolerance of where the run of states began.
+        let (anchor, still) = match self.idle_at {
+            Some((at, n)) if within(&q, &at) => (at, n + 1),
+            _ => (q, 0),
         };
-        self.idle_at = Some((q, still));
+        self.idle_at = Some((anchor, still));
         if still < STILL_STATES {
             return None;
         }
         self.idle_at = None;
+        // The newest: the closest to where the arm is commanded when the hold reaches it.
         Some(q)
     }
 
@@ -68,6 +75,13 @@ impl Rehold {
     pub fn refused(&mut self, q: Joints) {
         self.refused = Some(q);
     }
+}
+
+/// Whether `a` and `b` agree within [`START_TOLERANCE`] on every joint (a NaN never does).
+fn within(a: &Joints, b: &Joints) -> bool {
+    a.iter()
+        .zip(b)
+        .all(|(x, y)| (x - y).abs() <= START_TOLERANCE)
 }
 
 #[cfg(test)]
@@ -138,6 +152,27 @@ mod tests {
         );
         assert_eq!(
             states_until(&mut r, &state(ArmMode::Idle, BACK), false),
+            None
+        );
+    }
+
+    #[test]
+    fn a_commanded_position_that_trembles_below_the_tolerance_is_still_and_the_newest_is_held() {
+        let mut r = Rehold::new();
+        let mut got = None;
+        for k in 0..=STILL_STATES {
+            let mut q = BACK;
+            q[0] = (k % 3) as f64 * 1e-20;
+            got = r.observe(&state(ArmMode::Idle, q), &HOLD, true);
+        }
+        let mut newest = BACK;
+        newest[0] = (STILL_STATES % 3) as f64 * 1e-20;
+        assert_eq!(got, Some(newest));
+        // And an arm within the tolerance of the hold is at the hold.
+        let mut near = HOLD;
+        near[3] += 1e-12;
+        assert_eq!(
+            states_until(&mut r, &state(ArmMode::Idle, near), true),
             None
         );
     }

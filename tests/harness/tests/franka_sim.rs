@@ -715,26 +715,68 @@ fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64
         .collect()
 }
 
-/// The restarted simulator's move: plan 8, after the interrupted plan 1.
+/// The move after the restart and the recovery: plan 8, after the interrupted plan 1.
 const AFTER_RESTART: u64 = 8;
+
+/// How long the left arm process is stopped (SIGSTOP) to make the robot raise a reflex of its
+/// own: far beyond Franka's 20 lost cycles.
+const PAUSE: Duration = Duration::from_millis(500);
+
+/// Waits until the left arm follows the daemon's hold again (moving, no error flag) with no
+/// fault latched, and returns its state.
+fn left_following(a: &mut Arms, what: &str) -> bilbo_shm_types::ArmState {
+    let deadline = Instant::now() + Duration::from_secs(300);
+    loop {
+        let state = ArmStateWatch::open(&a.s, Arm::Left).get();
+        let st = a.s.status();
+        let clear = st
+            .as_ref()
+            .and_then(|st| st.last_fault.as_str().map(|f| !f.starts_with("latched")))
+            .unwrap_or(false);
+        if let Some(x) = state.filter(|x| {
+            clear && x.mode == bilbo_shm_types::ArmMode::Moving.code() && x.error_flags == 0
+        }) {
+            return x;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for {what}: the left arm's state {state:?}, the daemon's status \
+             {st:?}\n{}",
+            a.s.logs()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends `recover` and returns the daemon's reply text (it must be accepted).
+fn recover(a: &mut Arms) -> String {
+    let reply =
+        a.s.command(|id| EpisodeCommand::simple(id, CommandCode::Recover));
+    let text = reply.text.as_str().unwrap_or("").to_owned();
+    assert_eq!(reply.status, ReplyStatus::Accepted.code(), "{text}");
+    eprintln!("recover: {text}");
+    text
+}
 
 /// franka-sim is killed while both arms move; the daemon stops the right arm and keeps
 /// running, `bilbo-arm` keeps running and connects again once the simulator is back on the
-/// same port (a fresh controller, idle at its initial pose); the daemon takes its hold anew
-/// there, and a verified move reaches the new robot sample for sample, without a reflex and
-/// without restarting anything.
+/// same port (a fresh controller, idle at its initial pose), and the daemon takes its hold
+/// anew there. Then the robot is made to raise a reflex of its own (the arm process paused
+/// beyond the 20-lost-cycles rule), and the operator's `recover` runs Franka's
+/// `automatic_error_recovery` through the daemon. A verified move then reaches the robot
+/// sample for sample, without a reflex, and nothing was restarted but the simulator.
 #[test]
-fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_restarting_the_daemon()
-{
+fn franka_sim_restarted_the_arm_reconnects_recovers_on_request_and_moves_without_restarting_the_daemon()
+ {
     let Some((_dir, mut sim)) = left_sim("franka_sim_restarted") else {
         return;
     };
     let t0 = Instant::now();
     let mut a = Arms::start(&left_on(&sim));
     let (ql, qr) = (a.commanded_q(Arm::Left), a.commanded_q(Arm::Right));
-    // A slow move on both arms (20 s of samples), killed part-way.
-    let left = quintic_move(&ql, &moved(&ql, 0.2), 20.0);
-    let right = quintic_move(&qr, &moved(&qr, -0.2), 20.0);
+    // A slow move on both arms (6 s of samples), killed part-way.
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 6.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 6.0);
     let before = a.s.status().unwrap();
     a.execute_plan(1, &left, &right, [RobotModelCode::Fr3, RobotModelCode::Fr3]);
     a.s.wait_for("both arms moving", Duration::from_secs(300), |s| {
@@ -768,24 +810,42 @@ fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_rest
     sim.restart();
     // Back: the arm process connects again, the daemon holds at the robot's own pose, the
     // robot takes that hold (moving, at rest there), and the latched fault clears.
-    let mut back = None;
+    let back = left_following(&mut a, "the left arm back, following the daemon's new hold");
+    assert_ne!(
+        back.q_commanded, old_hold,
+        "the restarted robot is at its own pose"
+    );
+    // Nothing to recover yet: the daemon asks, the arm has no error.
+    let text = recover(&mut a);
+    assert!(text.contains("the left arm reports no error"), "{text}");
+    // A reflex of the robot's own: the arm process paused, the robot counts its lost cycles.
+    a.s.proc(left_arm).signal(libc::SIGSTOP);
+    std::thread::sleep(PAUSE);
+    a.s.proc(left_arm).signal(libc::SIGCONT);
+    let mut flags = 0;
     a.s.wait_for(
-        "the left arm back, following the daemon's new hold",
+        "the left robot in a reflex after the pause",
         Duration::from_secs(300),
         |s| {
-            let state = ArmStateWatch::open(s, Arm::Left).get();
-            let clear = s
-                .status()
-                .and_then(|st| st.last_fault.as_str().map(|f| !f.starts_with("latched")))
-                .unwrap_or(false);
-            back = state.filter(|x| {
-                clear && x.mode == bilbo_shm_types::ArmMode::Moving.code() && x.error_flags == 0
-            });
-            back.is_some()
+            flags = ArmStateWatch::open(s, Arm::Left)
+                .get()
+                .map_or(0, |x| x.error_flags);
+            flags != 0
         },
     );
-    let ql = back.unwrap().q_commanded;
-    assert_ne!(ql, old_hold, "the restarted robot is at its own pose");
+    let names: Vec<&str> = ArmErrorFlags::from_bits(flags)
+        .expect("Franka's flags")
+        .names()
+        .collect();
+    eprintln!("left arm after the pause: {names:?}");
+    let log_before_recovery = sim.log_text().len();
+    let text = recover(&mut a);
+    assert!(
+        names.iter().all(|n| text.contains(n)),
+        "the reply names {names:?}: {text}"
+    );
+    let recovered = left_following(&mut a, "the left arm recovered, following the hold");
+    let ql = recovered.q_commanded;
     let qr = a.commanded_q(Arm::Right);
     let left = quintic_move(&ql, &moved(&ql, 0.2), 2.0);
     let right = quintic_move(&qr, &moved(&qr, -0.2), 2.0);
@@ -796,7 +856,7 @@ fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_rest
         [RobotModelCode::Fr3, RobotModelCode::Fr3],
     );
     a.s.wait_for(
-        "the move after the restart to finish on both arms",
+        "the move after the recovery to finish on both arms",
         Duration::from_secs(300),
         |s| {
             s.status().is_some_and(|st| {
@@ -810,49 +870,42 @@ fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_rest
     let log = sim.log_text();
     let arm_log = a.s.proc(left_arm).log_text();
     let records = a.stop();
-    // The left robot after the restart: from its first command, the new hold at its own pose
-    // (what was sent while it was away or not yet held never reached it), the verified stream
-    // exactly, and plan 8 bit for bit.
+    let limits = fr3_limits();
+    // The left robot: everything it was given inside the limits, each run of consecutive seqs
+    // a motion the FCI check passes (a gap, where setpoints were passed over while the robot
+    // was away, in error or not yet held, starts a new one); the first command after the
+    // restart was the new hold at the robot's own pose, with the old hold passed over.
     let (received, cmd, rejoins) = &records[0];
+    let stream: Vec<(u64, Joints)> = cmd.iter().map(|x| (x.seq, x.q)).collect();
+    check_sent(&stream, &limits.0, "left (franka-sim), as commanded").unwrap();
     let k = cmd
         .iter()
-        .position(|x| x.q == ql)
+        .position(|x| x.q == back.q_commanded)
         .expect("the restarted robot was commanded its new hold");
-    let (head, tail) = cmd.split_at(k);
     assert!(
-        tail[0].seq > head.last().map_or(0, |x| x.seq) + 1,
+        k > 0 && cmd[k].seq > cmd[k - 1].seq + 1,
         "setpoints of the old hold were passed over, not sent to the restarted robot"
     );
+    // Plan 8 at the robot: the verified trajectory, sample for sample.
+    let by_seq: std::collections::HashMap<u64, _> = received.iter().map(|r| (r.seq, r)).collect();
+    let p = cmd
+        .iter()
+        .position(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
+        .expect("plan 8 reached the left robot");
+    let tail = &cmd[p..];
     let tail_rejoins: Vec<RejoinRecord> = rejoins
         .iter()
         .filter(|r| r.seq >= tail[0].seq)
         .copied()
         .collect();
-    let c = check_commanded_rejoined(
-        received,
-        tail,
-        &tail_rejoins,
-        "left (franka-sim, restarted)",
-    );
-    let by_seq: std::collections::HashMap<u64, _> = received.iter().map(|r| (r.seq, r)).collect();
-    let on_plan: Vec<Joints> = tail
-        .iter()
-        .filter(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
-        .map(|x| x.q)
-        .collect();
+    let c = check_commanded_rejoined(received, tail, &tail_rejoins, "left (franka-sim)");
     if c.runs == 0 {
-        assert_eq!(
-            on_plan, left,
-            "left: the restarted robot got the verified trajectory"
-        );
-    }
-    let limits = fr3_limits();
-    for (part, what) in [
-        (head, "left, before the kill"),
-        (tail, "left, after the restart"),
-    ] {
-        let stream: Vec<(u64, Joints)> = part.iter().map(|x| (x.seq, x.q)).collect();
-        check_sent(&stream, &limits.0, what).unwrap();
+        let on_plan: Vec<Joints> = tail
+            .iter()
+            .filter(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
+            .map(|x| x.q)
+            .collect();
+        assert_eq!(on_plan, left, "left: the robot got the verified trajectory");
     }
     // The right arm: its move, its stop, its hold, the move after, all verified, in order.
     let (received, cmd, _) = &records[1];
@@ -860,19 +913,27 @@ fn franka_sim_restarted_the_arm_reconnects_and_a_verified_move_runs_without_rest
     assert_eq!(r.plans.get(&AFTER_RESTART), Some(&right.len()));
     let stream: Vec<(u64, Joints)> = cmd.iter().map(|x| (x.seq, x.q)).collect();
     check_sent(&stream, &limits.1, "right (sim), as commanded").unwrap();
-    // Neither simulator run refused anything (the killed one said nothing more).
-    let complaints = simulator_complaints(&log);
+    // The simulator refused nothing after the recovery (before it, it rightly aborted the
+    // paused arm's hold on its lost-cycles rule).
+    let complaints = simulator_complaints(&log[log_before_recovery..]);
     assert!(
         complaints.is_empty(),
-        "franka-sim complained:\n{}",
+        "franka-sim complained after the recovery:\n{}",
         complaints.join("\n")
     );
-    assert!(
-        arm_log.contains("connected to the robot at") && arm_log.contains("lost the robot"),
-        "bilbo-arm reported the loss and the reconnect:\n{arm_log}"
-    );
+    for line in [
+        "lost the robot",
+        "connected to the robot at",
+        "on the daemon's request",
+    ] {
+        assert!(
+            arm_log.contains(line),
+            "bilbo-arm logged {line:?}:\n{arm_log}"
+        );
+    }
     eprintln!(
-        "left (franka-sim, restarted): {} robot cycles without a command, {} samples sent corrected",
+        "left (franka-sim): {} robot cycles without a command in plan 8 and after, {} samples \
+         sent corrected",
         c.commanded.cycles_without, c.corrected
     );
     eprintln!("franka-sim: {}", franka_sim::SimPace::of(&log));
