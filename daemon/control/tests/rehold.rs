@@ -4,16 +4,17 @@
 //! outside them. The real `ArmLoop` on a simulated clock, the arm scripted.
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/arm_loop.rs"]
+mod arm_loop;
 mod common;
 
 use std::cell::RefCell;
 use std::rc::Rc;
 
 use bilbo_config::JointLimits;
-use bilbo_control::arm_loop::{ArmLoop, SetpointSink, StateSource};
+use bilbo_control::arm_loop::{SetpointSink, StateSource};
 use bilbo_control::handoff::{PlanBuffer, RtCommand, RtEvent, Shared};
 use bilbo_control::rehold::STILL_STATES;
-use bilbo_control_core::{ArmStreamer, LoopStats, Schedule, SimClock, StopDynamics, StopSettings};
 use bilbo_shm_types::{
     Arm, ArmBackend, ArmMode, ArmState, JointSetpoint, Joints, RobotModelCode, WIRE_VERSION,
 };
@@ -117,10 +118,6 @@ fn events(shared: &Shared) -> Vec<RtEvent> {
 /// Runs `f` with a loop holding at [`START`] on an FR3, the arm following the hold.
 fn with_loop(f: impl FnOnce(&mut dyn FnMut(usize), &Rig, &Shared, &JointLimits)) {
     let limits = fr3();
-    let stop = StopSettings::worst_case(&[&limits], StopDynamics::default());
-    let streamer = ArmStreamer::new(&limits, START, stop).unwrap();
-    let shared = Shared::default();
-    let clock = SimClock::new(0);
     let rig = Rig {
         arm: Rc::new(RefCell::new(Arm1 {
             q_commanded: START,
@@ -128,22 +125,16 @@ fn with_loop(f: impl FnOnce(&mut dyn FnMut(usize), &Rig, &Shared, &JointLimits))
         })),
         sent: Rc::default(),
     };
-    let mut arm_loop = ArmLoop::new(
-        Arm::Left,
-        &clock,
-        Schedule::new(0, 1_000_000).unwrap(),
-        LoopStats::new(1_000_000, 1_000_000).unwrap(),
-        streamer,
-        Sink(Rc::clone(&rig.sent)),
-        Source(Rc::clone(&rig.arm), Rc::clone(&rig.sent)),
-        &shared,
-    );
-    let mut run = |ticks: usize| {
-        for _ in 0..ticks {
-            arm_loop.tick();
-        }
-    };
-    f(&mut run, &rig, &shared, &limits);
+    let sink = Sink(Rc::clone(&rig.sent));
+    let source = Source(Rc::clone(&rig.arm), Rc::clone(&rig.sent));
+    arm_loop::with_arm_loop(&limits, START, sink, source, |arm_loop, shared| {
+        let mut run = |ticks: usize| {
+            for _ in 0..ticks {
+                arm_loop.tick();
+            }
+        };
+        f(&mut run, &rig, shared, &limits);
+    });
 }
 
 #[test]

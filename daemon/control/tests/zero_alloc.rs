@@ -3,6 +3,8 @@
 //! counted with a counting global allocator on this thread.
 #![allow(clippy::unwrap_used)]
 
+#[path = "common/arm_loop.rs"]
+mod arm_loop;
 mod common;
 
 use std::sync::atomic::Ordering;
@@ -159,38 +161,27 @@ impl StateSource for BackElsewhere {
 #[test]
 fn taking_the_hold_anew_from_an_arm_back_elsewhere_makes_no_heap_allocation() {
     let limits = bilbo_config::defaults().unwrap().arm_limits().0;
-    let stop = StopSettings::worst_case(&[&limits], StopDynamics::default());
-    let streamer = ArmStreamer::new(&limits, START, stop).unwrap();
-    let shared = Shared::default();
-    let clock = SimClock::new(0);
     let sink = LastSetpoint {
         last: None,
         written: 0,
     };
-    let mut arm_loop = ArmLoop::new(
-        Arm::Left,
-        &clock,
-        Schedule::new(0, 1_000_000).unwrap(),
-        LoopStats::new(1_000_000, 1_000_000).unwrap(),
-        streamer,
-        sink,
-        BackElsewhere {
-            seq: 0,
-            back_at: 400,
-        },
-        &shared,
-    );
-    for _ in 0..300 {
-        arm_loop.tick();
-    }
-    let n = allocations_in(|| {
-        for _ in 0..500 {
+    let source = BackElsewhere {
+        seq: 0,
+        back_at: 400,
+    };
+    arm_loop::with_arm_loop(&limits, START, sink, source, |arm_loop, shared| {
+        for _ in 0..300 {
             arm_loop.tick();
         }
-        while shared.arms[0].records.pop().is_some() {}
-        while shared.arms[0].events.pop().is_some() {}
+        let n = allocations_in(|| {
+            for _ in 0..500 {
+                arm_loop.tick();
+            }
+            while shared.arms[0].records.pop().is_some() {}
+            while shared.arms[0].events.pop().is_some() {}
+        });
+        assert_eq!(n, 0, "heap allocations in 500 ticks around a re-hold");
+        // It did take the hold anew.
+        assert_eq!(arm_loop.sink().last.unwrap().q, BACK);
     });
-    assert_eq!(n, 0, "heap allocations in 500 ticks around a re-hold");
-    // It did take the hold anew.
-    assert_eq!(arm_loop.sink().last.unwrap().q, BACK);
 }

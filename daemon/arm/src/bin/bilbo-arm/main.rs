@@ -684,6 +684,7 @@ impl<'a> ArmProcess<'a> {
             .map_or_else(|| state.errors.to_string(), ToString::to_string);
         match driver.recover() {
             Ok(()) => {
+                self.void_what_waits();
                 self.await_hold.await_new_hold();
                 tracing::warn!(
                     "{arm} arm: recovered from {what} on the daemon's request; it is sent \
@@ -783,6 +784,14 @@ impl<'a> ArmProcess<'a> {
              stops both arms on its age), and the robot is connected to again once it answers",
             self.arm.name()
         );
+        self.void_what_waits();
+    }
+
+    /// What waits for the robot belongs to the motion that ended (the robot was lost, or
+    /// stopped in a reflex): the jitter buffer's setpoints and their pinning to the arm's
+    /// cycles (the stream that comes next is the daemon's keep-alive, one setpoint in several
+    /// cycles, until the robot takes a hold again), the rejoin's history, the robot's clock.
+    fn void_what_waits(&mut self) {
         self.jitter.reset();
         if let Some(r) = &mut self.rejoin {
             r.clear();
