@@ -361,6 +361,22 @@ impl Arms {
         }
     }
 
+    /// Waits (`what`) until the status shows the right arm stopped once more than in
+    /// `before`, holding, for `cause` (see [`right_stopped_for`]), and returns it.
+    fn wait_right_stopped(
+        &mut self,
+        what: &str,
+        before: &bilbo_shm_types::ControlStatus,
+        cause: &str,
+    ) -> bilbo_shm_types::ControlStatus {
+        let mut stopped = None;
+        self.s.wait_for(what, Duration::from_secs(300), |s| {
+            stopped = s.status().filter(|st| right_stopped_for(st, before, cause));
+            stopped.is_some()
+        });
+        stopped.expect("waited for")
+    }
+
     /// Where `arm` is commanded now.
     fn commanded_q(&self, arm: Arm) -> Joints {
         ArmStateWatch::open(&self.s, arm).get().unwrap().q_commanded
@@ -539,20 +555,13 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
         &right,
         [RobotModelCode::Fr3_2025, RobotModelCode::Fr3],
     );
-    let mut stopped = None;
-    a.s.wait_for(
+    // The left arm's own stop is streamed to a robot that consumes nothing until it is
+    // recovered, on the daemon's slow keep-alive: not waited for.
+    let st = a.wait_right_stopped(
         "the daemon to stop both arms on the left arm's error",
-        Duration::from_secs(300),
-        |s| {
-            // The left arm's own stop is streamed to a robot that consumes nothing until it
-            // is recovered, on the daemon's slow keep-alive: not waited for.
-            stopped = s
-                .status()
-                .filter(|st| right_stopped_for(st, &before, "left arm reports errors"));
-            stopped.is_some()
-        },
+        &before,
+        "left arm reports errors",
     );
-    let st = stopped.unwrap();
     // The right arm was stopped in its move, not at its end.
     assert_ne!(
         st.arms[1].finished_plan_id, 7,
@@ -784,18 +793,11 @@ fn franka_sim_restarted_the_arm_reconnects_recovers_on_request_and_moves_without
             .is_some_and(|st| st.arms.iter().all(|x| x.plan_id == 1 && x.sample > 1000))
     });
     sim.kill();
-    let mut stopped = None;
-    a.s.wait_for(
+    let st = a.wait_right_stopped(
         "the right arm stopped on the left arm's loss",
-        Duration::from_secs(300),
-        |s| {
-            stopped = s
-                .status()
-                .filter(|st| right_stopped_for(st, &before, "left arm state is stale"));
-            stopped.is_some()
-        },
+        &before,
+        "left arm state is stale",
     );
-    let st = stopped.unwrap();
     assert_ne!(st.arms[1].finished_plan_id, 1, "stopped in its move");
     eprintln!("daemon: {}", st.last_fault.as_str().unwrap_or(""));
     // Nothing ended: the daemon and both arm processes run on.
