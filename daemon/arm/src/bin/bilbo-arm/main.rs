@@ -276,6 +276,7 @@ fn reconnect(
     termination: &Termination,
     arm: Arm,
 ) -> Option<FrankaRobot> {
+    let mut attempt = 0u32;
     loop {
         if termination.requested().is_some() {
             return None;
@@ -293,10 +294,10 @@ fn reconnect(
             }
             Err(e) => {
                 link.failed(monotonic_ns());
-                let n = link.failures();
-                if n == 1 || n.is_multiple_of(10) {
+                attempt = attempt.saturating_add(1);
+                if attempt == 1 || attempt.is_multiple_of(10) {
                     tracing::warn!(
-                        "{} arm: the robot at {} is not back yet (attempt {n}): {e}",
+                        "{} arm: the robot at {} is not back yet (attempt {attempt}): {e}",
                         arm.name(),
                         fc.address
                     );
