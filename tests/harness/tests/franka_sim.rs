@@ -361,6 +361,22 @@ impl Arms {
         }
     }
 
+    /// Waits (`what`) until the status shows the right arm stopped once more than in
+    /// `before`, holding, for `cause` (see [`right_stopped_for`]), and returns it.
+    fn wait_right_stopped(
+        &mut self,
+        what: &str,
+        before: &bilbo_shm_types::ControlStatus,
+        cause: &str,
+    ) -> bilbo_shm_types::ControlStatus {
+        let mut stopped = None;
+        self.s.wait_for(what, Duration::from_secs(300), |s| {
+            stopped = s.status().filter(|st| right_stopped_for(st, before, cause));
+            stopped.is_some()
+        });
+        stopped.expect("waited for")
+    }
+
     /// Where `arm` is commanded now.
     fn commanded_q(&self, arm: Arm) -> Joints {
         ArmStateWatch::open(&self.s, arm).get().unwrap().q_commanded
@@ -368,10 +384,21 @@ impl Arms {
 
     /// Publishes `left` and `right` as plan 7 for robots `models` and executes it.
     fn execute(&mut self, left: &[Joints], right: &[Joints], models: [RobotModelCode; 2]) {
+        self.execute_plan(7, left, right, models);
+    }
+
+    /// [`Arms::execute`] as plan `plan_id`.
+    fn execute_plan(
+        &mut self,
+        plan_id: u64,
+        left: &[Joints],
+        right: &[Joints],
+        models: [RobotModelCode; 2],
+    ) {
         let samples = to_samples(left, right);
         let header = trajectory_header(
-            7,
-            7,
+            plan_id,
+            plan_id,
             samples.len() as u32,
             PlanKind::DynamicPrimitive,
             MethodCode::Opt,
@@ -528,20 +555,13 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
         &right,
         [RobotModelCode::Fr3_2025, RobotModelCode::Fr3],
     );
-    let mut stopped = None;
-    a.s.wait_for(
+    // The left arm's own stop is streamed to a robot that consumes nothing until it is
+    // recovered, on the daemon's slow keep-alive: not waited for.
+    let st = a.wait_right_stopped(
         "the daemon to stop both arms on the left arm's error",
-        Duration::from_secs(300),
-        |s| {
-            // The left arm's own stop is streamed to a robot that consumes nothing until it
-            // is recovered, on the daemon's slow keep-alive: not waited for.
-            stopped = s
-                .status()
-                .filter(|st| right_stopped_for(st, &before, "left arm reports errors"));
-            stopped.is_some()
-        },
+        &before,
+        "left arm reports errors",
     );
-    let st = stopped.unwrap();
     // The right arm was stopped in its move, not at its end.
     assert_ne!(
         st.arms[1].finished_plan_id, 7,
@@ -702,4 +722,222 @@ fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64
             best.map(|(d, at)| (plan, d, at))
         })
         .collect()
+}
+
+/// The move after the restart and the recovery: plan 8, after the interrupted plan 1.
+const AFTER_RESTART: u64 = 8;
+
+/// How long the left arm process is stopped (SIGSTOP) to make the robot raise a reflex of its
+/// own: far beyond Franka's 20 lost cycles.
+const PAUSE: Duration = Duration::from_millis(500);
+
+/// Waits until the left arm follows the daemon's hold again (moving, no error flag) with no
+/// fault latched, and returns its state.
+fn left_following(a: &mut Arms, what: &str) -> bilbo_shm_types::ArmState {
+    let deadline = Instant::now() + Duration::from_secs(300);
+    loop {
+        let state = ArmStateWatch::open(&a.s, Arm::Left).get();
+        let st = a.s.status();
+        let clear = st
+            .as_ref()
+            .and_then(|st| st.last_fault.as_str().map(|f| !f.starts_with("latched")))
+            .unwrap_or(false);
+        if let Some(x) = state.filter(|x| {
+            clear && x.mode == bilbo_shm_types::ArmMode::Moving.code() && x.error_flags == 0
+        }) {
+            return x;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "timed out waiting for {what}: the left arm's state {state:?}, the daemon's status \
+             {st:?}\n{}",
+            a.s.logs()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends `recover` and returns the daemon's reply text (it must be accepted).
+fn recover(a: &mut Arms) -> String {
+    let reply =
+        a.s.command(|id| EpisodeCommand::simple(id, CommandCode::Recover));
+    let text = reply.text.as_str().unwrap_or("").to_owned();
+    assert_eq!(reply.status, ReplyStatus::Accepted.code(), "{text}");
+    eprintln!("recover: {text}");
+    text
+}
+
+/// franka-sim is killed while both arms move; the daemon stops the right arm and keeps
+/// running, `bilbo-arm` keeps running and connects again once the simulator is back on the
+/// same port (a fresh controller, idle at its initial pose), and the daemon takes its hold
+/// anew there. Then the robot is made to raise a reflex of its own (the arm process paused
+/// beyond the 20-lost-cycles rule), and the operator's `recover` runs Franka's
+/// `automatic_error_recovery` through the daemon. A verified move then reaches the robot
+/// sample for sample, without a reflex, and nothing was restarted but the simulator.
+#[test]
+fn franka_sim_restarted_the_arm_reconnects_recovers_on_request_and_moves_without_restarting_the_daemon()
+ {
+    let Some((_dir, mut sim)) = left_sim("franka_sim_restarted") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let mut a = Arms::start(&left_on(&sim));
+    let (ql, qr) = (a.commanded_q(Arm::Left), a.commanded_q(Arm::Right));
+    // A slow move on both arms (6 s of samples), killed part-way.
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 6.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 6.0);
+    let before = a.s.status().unwrap();
+    a.execute_plan(1, &left, &right, [RobotModelCode::Fr3, RobotModelCode::Fr3]);
+    a.s.wait_for("both arms moving", Duration::from_secs(300), |s| {
+        s.status()
+            .is_some_and(|st| st.arms.iter().all(|x| x.plan_id == 1 && x.sample > 1000))
+    });
+    sim.kill();
+    let st = a.wait_right_stopped(
+        "the right arm stopped on the left arm's loss",
+        &before,
+        "left arm state is stale",
+    );
+    assert_ne!(st.arms[1].finished_plan_id, 1, "stopped in its move");
+    eprintln!("daemon: {}", st.last_fault.as_str().unwrap_or(""));
+    // Nothing ended: the daemon and both arm processes run on.
+    let (control, left_arm) = (a.control, a.arms[0]);
+    assert!(a.s.proc(control).running(), "the daemon runs on");
+    assert!(
+        a.s.proc(left_arm).running(),
+        "bilbo-arm left runs on\n{}",
+        a.s.logs()
+    );
+    let old_hold = a.commanded_q(Arm::Left);
+    sim.restart();
+    // Back: the arm process connects again, the daemon holds at the robot's own pose, the
+    // robot takes that hold (moving, at rest there), and the latched fault clears.
+    let back = left_following(&mut a, "the left arm back, following the daemon's new hold");
+    assert_ne!(
+        back.q_commanded, old_hold,
+        "the restarted robot is at its own pose"
+    );
+    // Nothing to recover yet: the daemon asks, the arm has no error.
+    let text = recover(&mut a);
+    assert!(text.contains("the left arm reports no error"), "{text}");
+    // A reflex of the robot's own: the arm process paused, the robot counts its lost cycles.
+    a.s.proc(left_arm).signal(libc::SIGSTOP);
+    std::thread::sleep(PAUSE);
+    a.s.proc(left_arm).signal(libc::SIGCONT);
+    let mut flags = 0;
+    a.s.wait_for(
+        "the left robot in a reflex after the pause",
+        Duration::from_secs(300),
+        |s| {
+            flags = ArmStateWatch::open(s, Arm::Left)
+                .get()
+                .map_or(0, |x| x.error_flags);
+            flags != 0
+        },
+    );
+    let names: Vec<&str> = ArmErrorFlags::from_bits(flags)
+        .expect("Franka's flags")
+        .names()
+        .collect();
+    eprintln!("left arm after the pause: {names:?}");
+    let log_before_recovery = sim.log_text().len();
+    let text = recover(&mut a);
+    assert!(
+        names.iter().all(|n| text.contains(n)),
+        "the reply names {names:?}: {text}"
+    );
+    let recovered = left_following(&mut a, "the left arm recovered, following the hold");
+    let ql = recovered.q_commanded;
+    let qr = a.commanded_q(Arm::Right);
+    let left = quintic_move(&ql, &moved(&ql, 0.2), 2.0);
+    let right = quintic_move(&qr, &moved(&qr, -0.2), 2.0);
+    a.execute_plan(
+        AFTER_RESTART,
+        &left,
+        &right,
+        [RobotModelCode::Fr3, RobotModelCode::Fr3],
+    );
+    a.s.wait_for(
+        "the move after the recovery to finish on both arms",
+        Duration::from_secs(300),
+        |s| {
+            s.status().is_some_and(|st| {
+                st.arms.iter().all(|x| {
+                    x.finished_plan_id == AFTER_RESTART && x.mode == LoopMode::Holding.code()
+                })
+            })
+        },
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let log = sim.log_text();
+    let arm_log = a.s.proc(left_arm).log_text();
+    let records = a.stop();
+    let limits = fr3_limits();
+    // The left robot: everything it was given inside the limits, each run of consecutive seqs
+    // a motion the FCI check passes (a gap, where setpoints were passed over while the robot
+    // was away, in error or not yet held, starts a new one); the first command after the
+    // restart was the new hold at the robot's own pose, with the old hold passed over.
+    let (received, cmd, rejoins) = &records[0];
+    let stream: Vec<(u64, Joints)> = cmd.iter().map(|x| (x.seq, x.q)).collect();
+    check_sent(&stream, &limits.0, "left (franka-sim), as commanded").unwrap();
+    let k = cmd
+        .iter()
+        .position(|x| x.q == back.q_commanded)
+        .expect("the restarted robot was commanded its new hold");
+    assert!(
+        k > 0 && cmd[k].seq > cmd[k - 1].seq + 1,
+        "setpoints of the old hold were passed over, not sent to the restarted robot"
+    );
+    // Plan 8 at the robot: the verified trajectory, sample for sample.
+    let by_seq: std::collections::HashMap<u64, _> = received.iter().map(|r| (r.seq, r)).collect();
+    let p = cmd
+        .iter()
+        .position(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
+        .expect("plan 8 reached the left robot");
+    let tail = &cmd[p..];
+    let tail_rejoins: Vec<RejoinRecord> = rejoins
+        .iter()
+        .filter(|r| r.seq >= tail[0].seq)
+        .copied()
+        .collect();
+    let c = check_commanded_rejoined(received, tail, &tail_rejoins, "left (franka-sim)");
+    if c.runs == 0 {
+        let on_plan: Vec<Joints> = tail
+            .iter()
+            .filter(|x| by_seq[&x.seq].plan_id == AFTER_RESTART)
+            .map(|x| x.q)
+            .collect();
+        assert_eq!(on_plan, left, "left: the robot got the verified trajectory");
+    }
+    // The right arm: its move, its stop, its hold, the move after, all verified, in order.
+    let (received, cmd, _) = &records[1];
+    let r = check_commanded(received, cmd, "right (sim)");
+    assert_eq!(r.plans.get(&AFTER_RESTART), Some(&right.len()));
+    let stream: Vec<(u64, Joints)> = cmd.iter().map(|x| (x.seq, x.q)).collect();
+    check_sent(&stream, &limits.1, "right (sim), as commanded").unwrap();
+    // The simulator refused nothing after the recovery (before it, it rightly aborted the
+    // paused arm's hold on its lost-cycles rule).
+    let complaints = simulator_complaints(&log[log_before_recovery..]);
+    assert!(
+        complaints.is_empty(),
+        "franka-sim complained after the recovery:\n{}",
+        complaints.join("\n")
+    );
+    for line in [
+        "lost the robot",
+        "connected to the robot at",
+        "on the daemon's request",
+    ] {
+        assert!(
+            arm_log.contains(line),
+            "bilbo-arm logged {line:?}:\n{arm_log}"
+        );
+    }
+    eprintln!(
+        "left (franka-sim): {} robot cycles without a command in plan 8 and after, {} samples \
+         sent corrected",
+        c.commanded.cycles_without, c.corrected
+    );
+    eprintln!("franka-sim: {}", franka_sim::SimPace::of(&log));
+    eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
