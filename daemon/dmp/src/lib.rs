@@ -11,6 +11,7 @@ pub mod classical;
 pub mod error;
 pub mod gmp;
 pub mod opt_dmp;
+mod opt_qp;
 pub mod tau_dmp;
 pub mod tc_dmp;
 

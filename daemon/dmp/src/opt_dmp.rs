@@ -33,22 +33,19 @@
 //! warning in the plan, so `plan.json` says what it took.
 
 use std::collections::HashSet;
-use std::time::Instant;
 
 use bilbo_config::{
     ConstraintGrid, ConstraintStrategy, JOINTS, JointLimits, OptConfig, OptObjective,
 };
 use bilbo_trajectory::{DT, JointDemo, JointTrajectory, Joints, RestTolerance};
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
-};
+use clarabel::solver::SolverStatus;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::DmpError;
 use crate::gmp::{GmpBasis, linspace};
+use crate::opt_qp::{self, Effort, QpAnswer};
 
 /// Ridge of the objective (as the authors' code): keeps the Hessian positive definite.
 const RIDGE: f64 = 1e-8;
@@ -127,6 +124,8 @@ pub struct JointSolve {
     pub iterations: u32,
     /// Time spent inside Clarabel (s).
     pub solver_time: f64,
+    /// Rounds whose QP the dual form did not settle and the primal form solved.
+    pub primal_rounds: usize,
 }
 
 /// A constrained Opt-DMP trajectory.
@@ -452,15 +451,6 @@ struct Solved {
     recovery: Option<String>,
 }
 
-/// How hard a QP is tried.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Effort {
-    max_iter: u32,
-    refinement: bool,
-    /// Clarabel's gap and feasibility tolerances (its defaults are 1e-8).
-    tolerance: f64,
-}
-
 /// The tolerance of the constraint-generation rounds that only locate violations: they need
 /// the solution's shape, not its last digits. The round that ends the loop is solved again at
 /// [`FINAL_TOLERANCE`] and checked again.
@@ -470,9 +460,6 @@ const SEARCH_TOLERANCE: f64 = 1e-5;
 /// The QP's cost grows with the square of its rows, and most rows added early are inactive at
 /// the optimum.
 const DROP_SLACK: f64 = 0.05;
-/// Clarabel's Ruiz equilibration passes (its default is 10): the rows are already scaled to
-/// O(1) and P = I, three passes reach the same scaling to a few per cent at a third of the cost.
-const EQUILIBRATE_ITERATIONS: u32 = 3;
 /// The tolerance of the solution that is returned (Clarabel's default).
 const FINAL_TOLERANCE: f64 = 1e-8;
 
@@ -659,6 +646,7 @@ impl Problem {
             rows: 0,
             iterations: 0,
             solver_time: 0.0,
+            primal_rounds: 0,
         };
         // Rounds that locate violations run at a looser tolerance; the last one is repeated
         // at the final tolerance and checked again.
@@ -674,9 +662,11 @@ impl Problem {
                 },
                 ..effort
             };
-            let (z, status, iterations, time) = self.solve_qp(&q, &eq_b, &rows.list, round)?;
-            report.iterations += iterations;
-            report.solver_time += time;
+            let (z, answer) = self.solve_qp(&q, &eq_b, &rows.list, round)?;
+            let status = answer.status;
+            report.iterations += answer.iterations;
+            report.solver_time += answer.time;
+            report.primal_rounds += usize::from(answer.primal_fallback);
             match status {
                 SolverStatus::Solved | SolverStatus::AlmostSolved => {}
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
@@ -719,75 +709,26 @@ impl Problem {
     }
 
     /// min ½|z|² + qᵀz  s.t.  E z = e,  G z ≤ h, solved in the null space of E (see
-    /// [`Eliminated`]): min ½|y|² + (Nᵀq)ᵀy  s.t.  (G N) y ≤ h − G z_p.
+    /// [`Eliminated`]): min ½|y|² + (Nᵀq)ᵀy  s.t.  (G N) y ≤ h − G z_p ([`opt_qp`]).
     fn solve_qp(
         &self,
         q: &[f64],
         eq_b: &[f64; 6],
         rows: &[(Vec<f64>, f64)],
         effort: Effort,
-    ) -> Result<(DVector<f64>, SolverStatus, u32, f64), DmpError> {
+    ) -> Result<(DVector<f64>, QpAnswer), DmpError> {
         let el = &self.eliminated;
         let z_p = &el.particular * DVector::from_column_slice(eq_b);
-        let q_y: Vec<f64> = (el.null.tr_mul(&DVector::from_column_slice(q)))
-            .iter()
-            .copied()
-            .collect();
-        let n = el.null.ncols();
-        let m = rows.len();
-        // G (m × N, rows as given) times the null basis: column-major (G N) for the CSC.
-        let g = DMatrix::from_fn(m, el.null.nrows(), |r, c| rows[r].0[c]);
-        let a_y = &g * &el.null;
-        let colptr: Vec<usize> = (0..=n).map(|c| c * m).collect();
-        let rowval: Vec<usize> = (0..n).flat_map(|_| 0..m).collect();
-        let a = CscMatrix::new(m, n, colptr, rowval, a_y.as_slice().to_vec());
-        let p = CscMatrix::identity(n);
+        let c = el.null.tr_mul(&DVector::from_column_slice(q));
+        let g = DMatrix::from_fn(rows.len(), el.null.nrows(), |r, col| rows[r].0[col]);
         let gz = &g * &z_p;
         let b: Vec<f64> = rows
             .iter()
             .zip(gz.iter())
             .map(|((_, h), v)| h - v)
             .collect();
-        let cones = if m > 0 {
-            vec![NonnegativeConeT(m)]
-        } else {
-            Vec::new()
-        };
-        // Iterative refinement off by default: with P = I and rows scaled to O(1) it changes no
-        // solution beyond 1e-10 and costs ~40 % of the solve time; the recovery turns it on.
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(effort.max_iter)
-            .direct_solve_method("qdldl".to_string())
-            .equilibrate_enable(true)
-            .equilibrate_max_iter(EQUILIBRATE_ITERATIONS)
-            .iterative_refinement_enable(effort.refinement)
-            .tol_gap_abs(effort.tolerance)
-            .tol_gap_rel(effort.tolerance)
-            .tol_feas(effort.tolerance)
-            .build()
-            .map_err(|e| DmpError::Solver {
-                joint: 0,
-                status: format!("settings: {e}"),
-                iterations: 0,
-            })?;
-        let started = Instant::now();
-        let mut solver = DefaultSolver::new(&p, &q_y, &a, &b, &cones, settings).map_err(|e| {
-            DmpError::Solver {
-                joint: 0,
-                status: format!("setup: {e}"),
-                iterations: 0,
-            }
-        })?;
-        solver.solve();
-        let time = started.elapsed().as_secs_f64();
-        let sol = &solver.solution;
-        Ok((
-            z_p + &el.null * DVector::from_column_slice(&sol.x),
-            sol.status,
-            sol.iterations,
-            time,
-        ))
+        let answer = opt_qp::solve_round(&(&g * &el.null), &c, &b, effort)?;
+        Ok((z_p + &el.null * &answer.y, answer))
     }
 
     /// Every candidate row (the dense strategy).

@@ -55,10 +55,7 @@ fn report(label: &str, config: &BilboConfig) {
     )
     .unwrap();
     let limits = config.planner_envelopes().0.dq_max;
-    println!(
-        "{label}: DLS samples {:?}",
-        demos.summary.ik_dls_samples
-    );
+    println!("{label}: DLS samples {:?}", demos.summary.ik_dls_samples);
     for (arm, demo) in [("left", &demos.left), ("right", &demos.right)] {
         let (peak, motion, over) = joint_speeds(demo, &limits);
         let peak: Vec<String> = peak.iter().map(|v| format!("{v:.2}")).collect();
