@@ -62,6 +62,54 @@ fn tracking_error(ended: &Ended, arm: usize, plan_id: u64) -> [(f64, f64); JOINT
     out
 }
 
+/// Per joint, the peak commanded speed (|dq| of the verified setpoints) and the peak measured
+/// speed (|dq| of the arm's states) of `arm` on `plan`, in rad/s. On a real robot the measured
+/// peak follows the commanded one; a simulator whose physics and state stream run on separate
+/// clocks measures the joints faster when more commands than physics steps arrive.
+fn peak_speeds(
+    rec: &bilbo_recording::Recording,
+    arm: usize,
+    plan: u64,
+) -> Option<[(f64, f64); JOINTS]> {
+    let sps: Vec<_> = rec.setpoints[arm]
+        .iter()
+        .filter(|s| s.plan_id == plan)
+        .collect();
+    let (first, last) = (sps.first()?.seq, sps.last()?.seq);
+    let mut out = [(0.0_f64, 0.0_f64); JOINTS];
+    for sp in &sps {
+        for (o, v) in out.iter_mut().zip(sp.dq) {
+            o.0 = o.0.max(v.abs());
+        }
+    }
+    for st in rec.states[arm]
+        .iter()
+        .filter(|s| (first..=last).contains(&s.last_setpoint_seq))
+    {
+        for (o, v) in out.iter_mut().zip(st.dq) {
+            o.1 = o.1.max(v.abs());
+        }
+    }
+    Some(out)
+}
+
+/// Prints [`peak_speeds`] for `arm` (named `name`) on `plan`.
+fn print_peak_speeds(rec: &bilbo_recording::Recording, arm: usize, name: &str, plan: u64) {
+    let Some(peaks) = peak_speeds(rec, arm, plan) else {
+        eprintln!("{name}: no setpoint of plan {plan}");
+        return;
+    };
+    let text: Vec<String> = peaks
+        .iter()
+        .enumerate()
+        .map(|(j, (c, m))| format!("J{} {c:.2}/{m:.2} ({:.2}x)", j + 1, m / c.max(1e-9)))
+        .collect();
+    eprintln!(
+        "{name}: peak speed on plan {plan}, commanded/measured rad/s: {}",
+        text.join(", ")
+    );
+}
+
 /// Lines of the simulator's log that report a violated limit, a lost cycle or a reflex.
 fn simulator_complaints(log: &str) -> Vec<&str> {
     log.lines()
@@ -137,6 +185,7 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
     let t0 = Instant::now();
     let common = left_on(&sim);
     let common: Vec<&str> = common.iter().map(String::as_str).collect();
+    let bound = format!("control.max_index_divergence={EPISODE_DIVERGENCE}");
     let mut f = FullStack::start_configured(
         &common,
         // franka-sim's clock is its own: on this loaded 2-core VM its physics runs at 0.6–0.9
@@ -146,7 +195,7 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
             "--set",
             "episode.max_actions_dynamic_only=1",
             "--set",
-            "control.max_index_divergence=100000",
+            &bound,
             "--set",
             MARKER_AGE,
             "--set",
@@ -218,16 +267,53 @@ fn one_arm_on_franka_sim_gets_the_approach_and_the_fling_sample_for_sample_witho
         complaints.join("\n")
     );
     let fling = *plans.keys().max().unwrap();
-    for (j, (p50, max)) in tracking_error(&ended, 0, fling).iter().enumerate() {
-        eprintln!(
-            "tracking error during the fling (plan {fling}), joint {}: p50 {:.2e} rad, max {:.2e} rad",
-            j + 1,
-            p50,
-            max
+    for (arm, name) in ["left (franka-sim)", "right (sim)"].iter().enumerate() {
+        for (j, (p50, max)) in tracking_error(&ended, arm, fling).iter().enumerate() {
+            eprintln!(
+                "{name}: tracking error during the fling (plan {fling}), joint {}: p50 {:.2e} \
+                 rad, max {:.2e} rad",
+                j + 1,
+                p50,
+                max
+            );
+        }
+    }
+    // The divergence between the arms, from the recording, against the bound this episode ran
+    // with: the daemon stops both arms past it, so a recording beyond it means the daemon's
+    // check and the recording disagree.
+    let rec = ended.recordings.last().expect("a recording");
+    let divergences = divergence(&rec.setpoints);
+    for d in &divergences {
+        eprintln!("{d}");
+    }
+    print_peak_speeds(rec, 0, "left (franka-sim)", fling);
+    print_peak_speeds(rec, 1, "right (sim)", fling);
+    let on_fling = divergences
+        .iter()
+        .find(|d| d.plan == fling)
+        .unwrap_or_else(|| panic!("no divergence measured on the fling (plan {fling})"));
+    for d in &divergences {
+        assert!(
+            d.max <= EPISODE_DIVERGENCE,
+            "{d}: beyond the episode's control.max_index_divergence of {EPISODE_DIVERGENCE}"
         );
     }
+    let default = bilbo_config::load(None, &[])
+        .unwrap()
+        .config
+        .control
+        .max_index_divergence;
+    eprintln!(
+        "the fling's divergence against the default bound of {default} samples: max {} ({:.0}x)",
+        on_fling.max,
+        on_fling.max as f64 / default.max(1) as f64
+    );
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
+
+/// The divergence bound (samples) the franka-sim episodes run with, widened from the default
+/// (see the one-arm episode).
+const EPISODE_DIVERGENCE: u64 = 100_000;
 
 /// How far into the episode's first motion both arms are when the simulator is killed.
 const MID: f64 = 0.4;
@@ -635,16 +721,8 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
             format!("arms.{arm}.realtime=ignore"),
         ]);
     }
-    sets.extend(
-        [
-            "control.max_index_divergence=100000",
-            MARKER_AGE,
-            SETTLED_TIMEOUT,
-            PEER_AGES[1],
-            PEER_AGES[3],
-        ]
-        .map(str::to_owned),
-    );
+    sets.push(format!("control.max_index_divergence={EPISODE_DIVERGENCE}"));
+    sets.extend([MARKER_AGE, SETTLED_TIMEOUT, PEER_AGES[1], PEER_AGES[3]].map(str::to_owned));
     let out = dir.path().join("demo");
     let mut demo = std::process::Command::new(bilbo_harness::bin_path("bilboctl"));
     demo.arg("demo").arg("--out").arg(&out);
@@ -661,6 +739,31 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
     for (arm, log) in ["left", "right"].iter().zip(&logs) {
         eprintln!("franka-sim ({arm}): {}", franka_sim::SimPace::of(log));
     }
+    // What the recording shows, before the verdict: an episode that fails still recorded
+    // how far apart the arms were and how fast the joints were measured.
+    let mut divergences = Vec::new();
+    for path in std::fs::read_dir(&out)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+    {
+        let rec = match bilbo_recording::read_recording(&path) {
+            Ok(rec) => rec,
+            Err(e) => {
+                eprintln!("{}: {e}", path.display());
+                continue;
+            }
+        };
+        let d = divergence(&rec.setpoints);
+        for d in &d {
+            eprintln!("{d}");
+            print_peak_speeds(&rec, 0, "left (franka-sim)", d.plan);
+            print_peak_speeds(&rec, 1, "right (franka-sim)", d.plan);
+        }
+        divergences.extend(d);
+    }
     assert!(
         result.status.success(),
         "bilboctl demo did not succeed:\n{text}\nfranka-sim left:\n{}\nfranka-sim right:\n{}",
@@ -676,28 +779,48 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
             complaints.join("\n")
         );
     }
-    for rec in std::fs::read_dir(&out)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-    {
-        let rec = bilbo_recording::read_recording(&rec).unwrap();
-        for (plan, max, at) in divergence(&rec.setpoints) {
-            eprintln!(
-                "divergence between the arms on plan {plan}: at most {max} samples (left at \
-                 sample {at})"
-            );
-        }
+    assert!(
+        !divergences.is_empty(),
+        "no plan both arms streamed in the recording"
+    );
+    for d in &divergences {
+        assert!(
+            d.max <= EPISODE_DIVERGENCE,
+            "{d}: beyond the episode's control.max_index_divergence of {EPISODE_DIVERGENCE}"
+        );
     }
     eprintln!("{}", text.lines().last().unwrap_or(""));
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
 
-/// Per plan both arms streamed: the largest difference between the arms' samples at the
-/// moments the left arm's setpoints were written (the right arm's latest sample of the plan
-/// by then), and the left arm's sample where it was largest.
-fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64, i64, u32)> {
+/// The divergence between the arms on one plan both streamed, in samples (ms of trajectory).
+#[derive(Debug)]
+struct Divergence {
+    plan: u64,
+    /// Median over the left arm's setpoints of the plan.
+    p50: u64,
+    /// The largest, and the left arm's sample where it was.
+    max: u64,
+    at: u32,
+    /// Wall time (s) from each arm's first setpoint of the plan to its last.
+    span_s: [f64; 2],
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "divergence between the arms on plan {}: p50 {} samples, max {} samples (left at \
+             sample {}); streamed in {:.2} s (left) and {:.2} s (right)",
+            self.plan, self.p50, self.max, self.at, self.span_s[0], self.span_s[1]
+        )
+    }
+}
+
+/// Per plan both arms streamed: the difference between the arms' samples at the moments the
+/// left arm's setpoints were written (against the right arm's latest sample of the plan by
+/// then), as the daemon's `control.max_index_divergence` counts it (`ARMS_OUT_OF_STEP`).
+fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<Divergence> {
     let mut plans: Vec<u64> = setpoints[0]
         .iter()
         .map(|s| s.plan_id)
@@ -707,19 +830,34 @@ fn divergence(setpoints: &[Vec<bilbo_recording::SetpointRecord>; 2]) -> Vec<(u64
     plans
         .into_iter()
         .filter_map(|plan| {
-            let right: Vec<_> = setpoints[1].iter().filter(|s| s.plan_id == plan).collect();
-            let mut best: Option<(i64, u32)> = None;
-            for l in setpoints[0].iter().filter(|s| s.plan_id == plan) {
+            let of = |arm: usize| -> Vec<&bilbo_recording::SetpointRecord> {
+                setpoints[arm]
+                    .iter()
+                    .filter(|s| s.plan_id == plan)
+                    .collect()
+            };
+            let (left, right) = (of(0), of(1));
+            let span = |v: &[&bilbo_recording::SetpointRecord]| match (v.first(), v.last()) {
+                (Some(a), Some(b)) => b.t_ns.saturating_sub(a.t_ns) as f64 * 1e-9,
+                _ => 0.0,
+            };
+            let mut diffs: Vec<(u64, u32)> = Vec::new();
+            for l in &left {
                 let k = right.partition_point(|r| r.t_ns <= l.t_ns);
                 let Some(r) = k.checked_sub(1).map(|k| right[k]) else {
                     continue;
                 };
-                let d = (i64::from(l.sample) - i64::from(r.sample)).abs();
-                if best.is_none_or(|(b, _)| d > b) {
-                    best = Some((d, l.sample));
-                }
+                diffs.push((u64::from(l.sample.abs_diff(r.sample)), l.sample));
             }
-            best.map(|(d, at)| (plan, d, at))
+            let &(max, at) = diffs.iter().max_by_key(|(d, _)| *d)?;
+            let mut d: Vec<f64> = diffs.iter().map(|(d, _)| *d as f64).collect();
+            Some(Divergence {
+                plan,
+                p50: percentile(&mut d, 0.5) as u64,
+                max,
+                at,
+                span_s: [span(&left), span(&right)],
+            })
         })
         .collect()
 }
