@@ -701,7 +701,9 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 // 0.6 and 0.6) one of the two simulators, each at about half a core (physics at 0.46-0.56 of real
 // time against 340-410 states/s), stopped the motion on its safety check of the *measured*
 // joint velocity (joint_velocity_violation alone: J2 -2.75, J6 -3.94 and -3.88, J3 2.81 rad/s
-// against 2.62-3.69), never on a commanded-motion check. See docs/real-arm.md.
+// against 2.62-3.69), never on a commanded-motion check. A fifth run (2026-12-24, physics at
+// 0.88-0.92) got through two plans, then the right simulator refused a commanded J2 velocity
+// 0.04 % over its limit. See docs/real-arm.md.
 #[test]
 #[ignore = "two franka-sims on 2 cores: the simulated joints overshoot (docs/real-arm.md)"]
 fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
