@@ -54,6 +54,17 @@ pub enum Peer {
 }
 
 impl Peer {
+    /// Every process, in the order a stack is stopped: the control first, so both arms come
+    /// to rest, the arms last, so they write what they received.
+    pub const STOP_ORDER: [Peer; 6] = [
+        Peer::Control,
+        Peer::Planner,
+        Peer::Mocap,
+        Peer::Perception,
+        Peer::ArmLeft,
+        Peer::ArmRight,
+    ];
+
     /// Every process, in start order.
     pub const ALL: [Peer; 6] = [
         Peer::ArmLeft,
@@ -601,14 +612,7 @@ impl FullStack {
     /// come to rest, the arms last, so they write what they received), insisting each exits
     /// 0; frozen ones are thawed first. Returns the arms' records and every recording.
     pub fn finish(mut self) -> (Ended, Leftovers) {
-        for p in [
-            Peer::Control,
-            Peer::Planner,
-            Peer::Mocap,
-            Peer::Perception,
-            Peer::ArmLeft,
-            Peer::ArmRight,
-        ] {
+        for p in Peer::STOP_ORDER {
             let i = self.index(p);
             if !self.stack.proc(i).running() {
                 continue;

@@ -22,13 +22,12 @@ use bilbo_mocap::{
     read_motive_marker_csv,
 };
 use bilbo_perception::Health;
-use bilbo_process::{LogThrottle, PortResult};
+use bilbo_process::{LogThrottle, PortResult, Termination};
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     Heartbeat, MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
 };
 use clap::{Parser, ValueEnum};
-use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{PortFactory, ipc};
 use shell::{ShellError, create_node, heartbeat_publisher, keep_running, monotonic_ns};
@@ -130,7 +129,8 @@ fn run(args: &Args) -> Result<(), ShellError> {
     let format = format_of(&args.file, args.format)?;
     let recording = read(&args.file, format)?;
     let names = ServiceNames::new(&args.prefix)?;
-    let node = create_node(args.domain.as_deref())?;
+    let stop = Termination::register()?;
+    let node = create_node(args.domain.as_deref(), "bilbo-mocap-replay")?;
     let service = open::markers(&node, &names)?;
     let publisher = open::publisher(&service, &qos::MARKERS)?;
     let mut beats = Beats {
@@ -139,7 +139,7 @@ fn run(args: &Args) -> Result<(), ShellError> {
     };
     while service.dynamic_config().number_of_subscribers() < args.wait_subscribers {
         beats.beat()?;
-        if !keep_running(&node, Duration::from_millis(10)) {
+        if !keep_running(&stop, Duration::from_millis(10)) {
             beats.stop();
             return Ok(());
         }
@@ -163,7 +163,7 @@ fn run(args: &Args) -> Result<(), ShellError> {
     let mut points = Vec::new();
     for frame in &recording.frames {
         let due = Duration::from_secs_f64((frame.time_s - t0).max(0.0));
-        if !wait_until(&node, &mut beats, start, due, args.fast)? {
+        if !wait_until(&stop, &mut beats, start, due, args.fast)? {
             break;
         }
         points.clear();
@@ -227,7 +227,7 @@ impl Beats {
 /// Waits (beating) until `due` after `start`, or not at all when `fast`; false: the process is
 /// asked to end.
 fn wait_until(
-    node: &Node<ipc::Service>,
+    stop: &Termination,
     beats: &mut Beats,
     start: Instant,
     due: Duration,
@@ -241,7 +241,7 @@ fn wait_until(
         } else {
             (due - now).min(Duration::from_millis(10))
         };
-        if !keep_running(node, wait) {
+        if !keep_running(stop, wait) {
             return Ok(false);
         }
         if fast || start.elapsed() >= due {

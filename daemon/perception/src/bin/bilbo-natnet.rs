@@ -31,7 +31,7 @@ use bilbo_mocap::{
     NatNetStream, NatNetStreamConfig, SessionAction, SessionTiming,
 };
 use bilbo_perception::Health;
-use bilbo_process::{LogThrottle, PortResult};
+use bilbo_process::{LogThrottle, PortResult, Termination};
 use bilbo_shm_types::bounds::MAX_ABS_MARKER_M;
 use bilbo_shm_types::{
     MAX_MARKERS, MarkerFrame, MarkerSource, ProcessKind, ServiceNames, open, qos,
@@ -234,7 +234,8 @@ fn describe(info: &ServerInfo) -> String {
 fn run(args: &Args) -> Result<(), ShellError> {
     let server = parse_server(&args.server)?;
     let names = ServiceNames::new(&args.prefix)?;
-    let node = create_node(args.domain.as_deref())?;
+    let stop = Termination::register()?;
+    let node = create_node(args.domain.as_deref(), "bilbo-natnet")?;
     let service = open::markers(&node, &names)?;
     let publisher = open::publisher(&service, &qos::MARKERS)?;
     let heartbeat = heartbeat_publisher(&node, &names, ProcessKind::Mocap)?;
@@ -246,7 +247,7 @@ fn run(args: &Args) -> Result<(), ShellError> {
     );
     let mut health = Health::new(ProcessKind::Mocap, std::process::id(), monotonic_ns());
     let mut bridge = Bridge::new(server);
-    while node.wait(Duration::ZERO).is_ok() {
+    while stop.requested().is_none() {
         let now = monotonic_ns();
         if let Some(beat) = health.poll(now) {
             heartbeat.send_copy(beat).port("publish heartbeat")?;

@@ -3,8 +3,8 @@
 //!
 //! A thin shell around [`bilbo_perception::Perception`]: poll the marker subscriber, process
 //! every frame, publish the accepted ones; answer every pending settled request from the ring of
-//! recent frames; send the heartbeat when due; wait 1 ms on the node (which returns on SIGTERM
-//! or SIGINT, so the process sends a last `stopping` heartbeat, ends cleanly and exits 0).
+//! recent frames; send the heartbeat when due; sleep 1 ms. Once SIGTERM or SIGINT has arrived
+//! the process sends a last `stopping` heartbeat, ends cleanly and exits 0.
 //! Rejected frames are counted and logged (at most one line a second).
 
 mod shell;
@@ -14,7 +14,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use bilbo_perception::{Health, Perception, SettledOutcome};
-use bilbo_process::{LogThrottle, PortResult};
+use bilbo_process::{LogThrottle, PortResult, Termination};
 use bilbo_shm_types::{
     BagMetricsMsg, Heartbeat, MarkerFrame, ProcessKind, ServiceNames, SettledReply, SettledRequest,
     open, qos,
@@ -58,7 +58,8 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<(), ShellError> {
     let mut perception = load_perception(args)?;
     let names = ServiceNames::new(&args.prefix)?;
-    let node = create_node(args.domain.as_deref())?;
+    let stop = Termination::register()?;
+    let node = create_node(args.domain.as_deref(), "bilbo-perception")?;
     let ports = Ports::open(&node, &names)?;
     eprintln!(
         "bilbo-perception: bag {} ({:?}), {} → {}; settled requests on {}",
@@ -77,7 +78,7 @@ fn run(args: &Args) -> Result<(), ShellError> {
         if let Some(beat) = health.poll(monotonic_ns()) {
             ports.heartbeat.send_copy(beat).port("publish heartbeat")?;
         }
-        if !keep_running(&node, Duration::from_millis(1)) {
+        if !keep_running(&stop, Duration::from_millis(1)) {
             break;
         }
     }

@@ -3,11 +3,11 @@
 //! Included by each binary (`mod shell;`); not every binary uses every item.
 #![allow(dead_code)]
 
-use bilbo_shm_types::domain::domain_config;
+use bilbo_process::Termination;
 use bilbo_shm_types::{Heartbeat, ProcessKind, ServiceNames, open, qos};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::prelude::{NodeBuilder, ipc};
+use iceoryx2::prelude::ipc;
 
 /// CLOCK_MONOTONIC now (ns): the time base of every bilbo time stamp.
 pub fn monotonic_ns() -> u64 {
@@ -16,31 +16,27 @@ pub fn monotonic_ns() -> u64 {
     (t.tv_sec as u64) * 1_000_000_000 + t.tv_nsec as u64
 }
 
-/// An iceoryx2 node in the domain `domain` (iceoryx2's default domain when `None`).
+/// An iceoryx2 node named `name` in the domain `domain` (iceoryx2's default domain when
+/// `None`), with iceoryx2's own signal handling off: the loops poll a [`Termination`] flag
+/// instead.
 ///
-/// iceoryx2's own SIGTERM/SIGINT handling stays on: the loops poll `node.wait`, which returns
-/// an error once a termination signal arrived, and the process then shuts down in order.
-pub fn create_node(domain: Option<&str>) -> Result<Node<ipc::Service>, ShellError> {
-    bilbo_process::access::before_node(domain)?;
-    let mut builder = NodeBuilder::new();
-    let config;
-    if let Some(prefix) = domain {
-        config = domain_config(prefix)?;
-        builder = builder.config(&config);
-    }
-    let node = builder.create::<ipc::Service>()?;
-    bilbo_process::access::after_node(domain)?;
-    Ok(node)
+/// iceoryx2 keeps only the *last* signal that arrived, for every signal it catches, SIGCONT
+/// among them. systemd stops a unit with SIGTERM followed at once by SIGCONT, and a process
+/// that is stopped (or simply not scheduled) between the two runs both handlers in signal-number
+/// order: SIGCONT's overwrites SIGTERM's, and the termination request is lost. The flag
+/// registered by [`Termination::register`] is set by SIGTERM and SIGINT alone and stays set.
+pub fn create_node(domain: Option<&str>, name: &str) -> Result<Node<ipc::Service>, ShellError> {
+    Ok(bilbo_process::create_node(domain, name)?)
 }
 
-/// Sleeps on the node for `cycle`; false once a termination signal (SIGTERM, SIGINT) arrived.
-/// A sleep cut short by any other signal — the process was stopped and continued (SIGSTOP,
-/// SIGCONT), a debugger — is not a reason to end: the loop goes on.
-pub fn keep_running(node: &Node<ipc::Service>, cycle: std::time::Duration) -> bool {
-    !matches!(
-        node.wait(cycle),
-        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest)
-    )
+/// Sleeps for `cycle`; false once a termination signal (SIGTERM, SIGINT) has arrived. Any
+/// other signal — the process was stopped and continued (SIGSTOP, SIGCONT), a debugger — is
+/// not a reason to end.
+pub fn keep_running(stop: &Termination, cycle: std::time::Duration) -> bool {
+    if !cycle.is_zero() {
+        std::thread::sleep(cycle);
+    }
+    stop.requested().is_none()
 }
 
 /// The heartbeat publisher of `process`.
@@ -60,15 +56,15 @@ pub enum ShellError {
     /// `--prefix` breaks the naming rules.
     #[error("--prefix: {0}")]
     Prefix(#[from] bilbo_shm_types::services::PrefixError),
-    /// `--domain` breaks the naming rules.
-    #[error("--domain: {0}")]
-    Domain(#[from] bilbo_shm_types::domain::DomainError),
     /// This user may not join the stack.
     #[error(transparent)]
     Access(#[from] bilbo_process::access::AccessError),
-    /// iceoryx2 refused the node.
-    #[error("iceoryx2 node: {0}")]
-    Node(#[from] iceoryx2::node::NodeCreationFailure),
+    /// The node could not be created (or this user may not create it).
+    #[error(transparent)]
+    Node(#[from] bilbo_process::NodeError),
+    /// The termination signals' handlers could not be registered.
+    #[error(transparent)]
+    Signal(#[from] bilbo_process::SignalError),
     /// A service could not be opened.
     #[error(transparent)]
     Service(#[from] bilbo_shm_types::open::OpenError),
