@@ -65,6 +65,22 @@ pub fn scaled(arm: &JointLimits, margin: f64) -> JointLimits {
     out
 }
 
+/// `limits` with its velocity curve moved `allowance` (rad) towards each joint limit: the upper
+/// limit at `q` becomes the old one at `q + allowance`, the lower one the old one at
+/// `q - allowance`. A velocity within it is within the original curve at every position up to
+/// `allowance` from `q`, because the upper curve falls and the lower one rises towards the
+/// limit. The box limits and a curve-less (FER) table are unchanged.
+pub fn with_curve_tracking(limits: &JointLimits, allowance: f64) -> JointLimits {
+    let mut out = limits.clone();
+    if let Some(c) = out.velocity_curve.as_mut() {
+        for j in 0..JOINTS {
+            c.q_max[j] -= allowance;
+            c.q_min[j] += allowance;
+        }
+    }
+    out
+}
+
 /// A curve below both inputs everywhere: the braking curve reaches zero earlier with the smaller
 /// `q_max`, larger `q_min` and larger offset, and rises slower with the smaller deceleration.
 fn merge_curves(a: &VelocityCurve, b: &VelocityCurve) -> VelocityCurve {
@@ -83,6 +99,43 @@ fn merge_curves(a: &VelocityCurve, b: &VelocityCurve) -> VelocityCurve {
 mod tests {
     use super::*;
     use crate::robot::RobotModel;
+
+    #[test]
+    fn a_tracked_curve_holds_the_robots_curve_at_every_position_within_the_allowance() {
+        let fr3 = RobotModel::Fr3.limits();
+        let allowance = 0.05;
+        let tracked = with_curve_tracking(&fr3, allowance);
+        let mut tighter = 0;
+        for j in 0..JOINTS {
+            assert_eq!(tracked.q_min[j], fr3.q_min[j], "the box is unchanged");
+            assert_eq!(tracked.q_max[j], fr3.q_max[j], "the box is unchanged");
+            for k in 0..=400 {
+                let q = fr3.q_min[j] + (fr3.q_max[j] - fr3.q_min[j]) * k as f64 / 400.0;
+                let (up, down) = (tracked.velocity_upper(j, q), tracked.velocity_lower(j, q));
+                // At e = ±allowance the two are the same curve point, computed in another
+                // order: equal to rounding.
+                for e in [
+                    -allowance,
+                    -0.5 * allowance,
+                    0.0,
+                    0.5 * allowance,
+                    allowance,
+                ] {
+                    let at = format!("joint {} q {q} e {e}", j + 1);
+                    assert!(up <= fr3.velocity_upper(j, q + e) + 1e-12, "{at}: {up}");
+                    assert!(down >= fr3.velocity_lower(j, q + e) - 1e-12, "{at}: {down}");
+                }
+                tighter += usize::from(up < fr3.velocity_upper(j, q));
+            }
+        }
+        assert!(tighter > 0, "the allowance changes the curve somewhere");
+        let fer = RobotModel::Fer.limits();
+        assert_eq!(
+            with_curve_tracking(&fer, allowance),
+            fer,
+            "no curve, nothing to move"
+        );
+    }
 
     #[test]
     fn strictest_of_fer_and_fr3_at_98_percent_matches_franka_md_table() {

@@ -15,7 +15,7 @@ pub mod robot;
 pub mod schema;
 pub mod validate;
 
-pub use envelope::{scaled, strictest};
+pub use envelope::{scaled, strictest, with_curve_tracking};
 pub use error::ConfigError;
 pub use load::{DEFAULT_TOML, LoadedConfig, defaults, load, load_with_profile};
 pub use profile::{DEV_HOST, PROFILES, Profile, profile};
@@ -53,10 +53,11 @@ impl BilboConfig {
         )
     }
 
-    /// The planner's envelope for (left, right): both the same under `strictest`.
+    /// The planner's envelope for (left, right): both the same under `strictest`; the FR3's
+    /// velocity curve moved by `limits.curve_tracking_rad` towards the joint limits.
     pub fn planner_envelopes(&self) -> (JointLimits, JointLimits) {
         let (l, r) = self.arm_limits();
-        match self.limits.envelope {
+        let (l, r) = match self.limits.envelope {
             EnvelopeKind::Strictest => {
                 let e = strictest(&[&l, &r], self.limits.margin);
                 (e.clone(), e)
@@ -65,6 +66,23 @@ impl BilboConfig {
                 scaled(&l, self.limits.margin),
                 scaled(&r, self.limits.margin),
             ),
-        }
+        };
+        let tracking = self.limits.curve_tracking_rad;
+        (
+            with_curve_tracking(&l, tracking),
+            with_curve_tracking(&r, tracking),
+        )
+    }
+
+    /// Each arm's robot limits with the velocity curve moved by `limits.curve_tracking_rad`:
+    /// what a plan must meet for the arm to accept it while its measured position leads the
+    /// planned one by up to that distance.
+    pub fn tracked_arm_limits(&self) -> (JointLimits, JointLimits) {
+        let (l, r) = self.arm_limits();
+        let tracking = self.limits.curve_tracking_rad;
+        (
+            with_curve_tracking(&l, tracking),
+            with_curve_tracking(&r, tracking),
+        )
     }
 }

@@ -190,6 +190,13 @@ pub struct LimitsConfig {
     pub margin: f64,
     /// Strictest-of-both or per-arm.
     pub envelope: EnvelopeKind,
+    /// How far (rad) the robot's measured joint position may lead the planned one, for the
+    /// FR3's position-dependent velocity limit: the planner keeps every velocity under the curve
+    /// at a position this much closer to the joint's limit than planned. A controller that
+    /// judges the commanded velocity at the *measured* position (franka-sim does) then accepts
+    /// the plan while the arm tracks within this distance. 0 plans on the curve at the planned
+    /// position. No effect on a FER (no curve).
+    pub curve_tracking_rad: f64,
     /// Largest |velocity| (rad/s, backward difference) accepted as "at rest" at the start and end.
     pub rest_velocity: f64,
     /// Largest |acceleration| (rad/s², backward difference) accepted as "at rest".

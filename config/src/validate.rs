@@ -42,6 +42,11 @@ pub fn validate(c: &BilboConfig) -> Result<(), Invalid> {
         "limits.margin",
         "a fraction in (0, 1]",
     )?;
+    check(
+        l.curve_tracking_rad.is_finite() && (0.0..=0.2).contains(&l.curve_tracking_rad),
+        "limits.curve_tracking_rad",
+        "a distance in [0, 0.2] rad",
+    )?;
     positive(l.rest_velocity, "limits.rest_velocity")?;
     positive(l.rest_acceleration, "limits.rest_acceleration")?;
 

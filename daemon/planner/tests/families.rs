@@ -45,6 +45,43 @@ fn tc_dmp_keeps_the_velocity_curve_at_both_ends_of_each_step() {
     assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
 }
 
+/// The FR3 curve kept at positions ahead of the plan (`limits.curve_tracking_rad`): with an
+/// allowance of 0.1 rad every method's plan of a case that rides the curve near the limits is
+/// within the robot's curve 0.1 rad ahead of every planned position; planned without the
+/// allowance, some method's plan of it is not, so the allowance is what keeps it.
+#[test]
+fn plans_keep_the_velocity_curve_up_to_the_tracking_allowance_ahead_of_the_plan() {
+    let defaults = bilbo_config::defaults().unwrap();
+    let cases = joint_demo_family(2026, 60, &defaults.planner_envelopes().0);
+    let case = cases.iter().find(|c| c.name == "joint-2026-54").unwrap();
+    let mut ahead = defaults.clone();
+    ahead.limits.curve_tracking_rad = 0.1;
+    let mut unaware = defaults.clone();
+    unaware.limits.curve_tracking_rad = 0.0;
+    let tracked = ahead.tracked_arm_limits().1;
+    let mut refused_unaware = Vec::new();
+    for method in METHODS {
+        let outcome = run_joint_case(case, method, &ahead);
+        assert!(
+            outcome.failure.is_none(),
+            "{method:?}: {:?}",
+            outcome.failure
+        );
+        let plan = bilbo_motion_planning::plan_joint_demo(&case.demo, method, &unaware).unwrap();
+        let rest = bilbo_motion_planning::rest_tolerance(&unaware);
+        if let Some(v) = bilbo_trajectory::verify(&plan.trajectory.positions, &tracked, rest, None)
+            .first_violation
+        {
+            refused_unaware.push(format!("{method:?}: {v}"));
+        }
+    }
+    eprintln!("planned without the allowance, refused 0.1 rad ahead: {refused_unaware:?}");
+    assert!(
+        !refused_unaware.is_empty(),
+        "the case does not ride the curve"
+    );
+}
+
 fn source_take(test: &str) -> Option<(bilbo_mocap::RigidBodyRecording, [String; 2])> {
     let path = bilbo_testdata::data_file(test, "bilbo-demo/10l_bag_flip.csv")?;
     let config = bilbo_config::defaults().unwrap();

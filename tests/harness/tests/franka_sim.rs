@@ -128,6 +128,12 @@ fn simulator_complaints(log: &str) -> Vec<&str> {
 /// longer (an episode aborted for "no marker frame for 0.50 s").
 const MARKER_AGE: &str = "episode.max_marker_age_s=5";
 
+/// How far the simulated arm's measured position may lead the plan for the FR3's velocity curve
+/// (default 0.01 rad): franka-sim judges a commanded velocity at the measured position, and its
+/// servo on this loaded machine lags by up to 0.29 rad and catches up past the command; one
+/// run refused a J2 velocity whose limit was the curve's at least 0.04 rad ahead of the plan.
+const CURVE_TRACKING: &str = "limits.curve_tracking_rad=0.1";
+
 /// How long a measurement waits for perception's settled metrics (default 10 s), for the same
 /// reason: an episode here aborted before its first action with "perception gave no settled
 /// metrics in time".
@@ -171,6 +177,7 @@ fn left_as_on(robot: &str, sim: &FrankaSim) -> Vec<String> {
         "arms.left.backend=franka".to_owned(),
         format!("arms.left.address={}", sim.address()),
         "arms.left.realtime=ignore".to_owned(),
+        CURVE_TRACKING.to_owned(),
     ]
     .into_iter()
     .flat_map(|kv| ["--set".to_owned(), kv])
@@ -724,7 +731,16 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
         ]);
     }
     sets.push(format!("control.max_index_divergence={EPISODE_DIVERGENCE}"));
-    sets.extend([MARKER_AGE, SETTLED_TIMEOUT, PEER_AGES[1], PEER_AGES[3]].map(str::to_owned));
+    sets.extend(
+        [
+            MARKER_AGE,
+            SETTLED_TIMEOUT,
+            PEER_AGES[1],
+            PEER_AGES[3],
+            CURVE_TRACKING,
+        ]
+        .map(str::to_owned),
+    );
     let out = dir.path().join("demo");
     let mut demo = std::process::Command::new(bilbo_harness::bin_path("bilboctl"));
     demo.arg("demo").arg("--out").arg(&out);

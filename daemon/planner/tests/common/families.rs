@@ -33,16 +33,19 @@ pub fn run_joint_case(case: &JointDemoCase, method: Method, config: &BilboConfig
     match plan_joint_demo(&case.demo, method, config) {
         Err(e) => failure = Some(e.to_string()),
         Ok(plan) => {
-            let (left, _) = config.arm_limits();
-            let v = verify(
-                &plan.trajectory.positions,
-                &left,
-                rest_tolerance(config),
-                None,
-            );
-            failure = v
+            // Planned in the strictest envelope: executable on either arm, with the arm's
+            // measured position leading by up to `limits.curve_tracking_rad`.
+            let (left, right) = config.tracked_arm_limits();
+            failure = [left, right].iter().find_map(|limits| {
+                verify(
+                    &plan.trajectory.positions,
+                    limits,
+                    rest_tolerance(config),
+                    None,
+                )
                 .first_violation
-                .map(|v| format!("planned but not executable on {}: {v}", left.name));
+                .map(|v| format!("planned but not executable on {}: {v}", limits.name))
+            });
             warnings = plan.report.warnings.clone();
         }
     }
@@ -63,7 +66,7 @@ pub fn run_take_case(case: &TakeCase, method: Method, config: &BilboConfig, dir:
         let demos = joint_demos_from_motive(&path, config).map_err(|e| e.to_string())?;
         let (l, r) =
             plan_bimanual(&demos.left, &demos.right, method, config).map_err(|e| e.to_string())?;
-        let (left, right) = config.arm_limits();
+        let (left, right) = config.tracked_arm_limits();
         let rest = rest_tolerance(config);
         for (plan, limits) in [(&l, &left), (&r, &right)] {
             if let Some(v) = verify(&plan.trajectory.positions, limits, rest, None).first_violation
