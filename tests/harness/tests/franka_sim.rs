@@ -710,7 +710,9 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 // joint velocity (joint_velocity_violation alone: J2 -2.75, J6 -3.94 and -3.88, J3 2.81 rad/s
 // against 2.62-3.69), never on a commanded-motion check. A fifth run (2026-12-24, physics at
 // 0.88-0.92) got through two plans, then the right simulator refused a commanded J2 velocity
-// 0.04 % over its limit. See docs/real-arm.md.
+// 0.04 % over its limit (judged at the measured position: now planned with
+// limits.curve_tracking_rad). A sixth (physics 0.94) stopped on a measured J1 2.79 rad/s
+// against 2.619, commanded 2.51. See docs/real-arm.md.
 #[test]
 #[ignore = "two franka-sims on 2 cores: the simulated joints overshoot (docs/real-arm.md)"]
 fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
