@@ -265,7 +265,47 @@ fn row<const N: usize>(z: &[f64; N], h: &[f64; N], amax: &[f64; N], i: usize) ->
 /// The offline search for a DMP driving one or more arms (`arms`: envelopes and DoF ranges):
 /// rolls out with γ_a = `cfg.gamma_a`, `+ gamma_a_step`, ... up to `gamma_a_max` until every
 /// arm's trajectory passes its envelope. One shared τ keeps the arms synchronised.
+///
+/// When no γ_a gives an executable trajectory (the law bounds acceleration only approximately
+/// where the velocity and acceleration bounds conflict, and some demonstrations keep it over
+/// at every γ_a), the search runs again on the same DMP with its nominal time scale τ0 made
+/// [`SLOWDOWN`] times longer, up to [`MAX_SLOWDOWNS`] times: a slower nominal motion has
+/// smaller accelerations everywhere, so the bounds conflict less. A path that leaves the
+/// position limits is refused at once: no time scale changes the path.
 pub fn plan_tc_arms<const N: usize>(
+    dmp: &ClassicalDmp<N>,
+    arms: &[ArmSlot<'_>],
+    rest: RestTolerance,
+    cfg: &TcConfig,
+    settle: StopRule,
+    max_duration: f64,
+) -> Result<TcPlanArms, DmpError> {
+    let mut slower = dmp.clone();
+    let mut slowdowns = 0;
+    loop {
+        match search_gamma_a(&slower, arms, rest, cfg, settle, max_duration) {
+            Ok(mut plan) => {
+                plan.tau0_factor = slower.tau0 / dmp.tau0;
+                return Ok(plan);
+            }
+            Err(DmpError::Unreachable { violation, .. })
+                if violation.quantity != Quantity::Position && slowdowns < MAX_SLOWDOWNS =>
+            {
+                slowdowns += 1;
+                slower.tau0 *= SLOWDOWN;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// How much longer τ0 becomes at each slowdown of [`plan_tc_arms`].
+pub const SLOWDOWN: f64 = 1.25;
+/// How many slowdowns [`plan_tc_arms`] tries (1.25⁶ ≈ 3.8 times the demonstration's duration).
+pub const MAX_SLOWDOWNS: usize = 6;
+
+/// The γ_a search of [`plan_tc_arms`] at the DMP's own τ0.
+fn search_gamma_a<const N: usize>(
     dmp: &ClassicalDmp<N>,
     arms: &[ArmSlot<'_>],
     rest: RestTolerance,
@@ -328,6 +368,7 @@ pub fn plan_tc_arms<const N: usize>(
                     attempts,
                     max_tau,
                     tau_start,
+                    tau0_factor: 1.0,
                 });
             }
             Some(v)
@@ -390,4 +431,6 @@ pub struct TcPlanArms {
     pub max_tau: f64,
     /// τ at the start (s): τ0, or more where the jerk of the first step required it.
     pub tau_start: f64,
+    /// How much longer than the demonstration's the nominal τ0 had to be (1: not slowed).
+    pub tau0_factor: f64,
 }

@@ -356,6 +356,7 @@ fn generate_classical<const N: usize>(
         })
         .collect();
     let t = Instant::now();
+    let mut warnings = Vec::new();
     let (trajectories, phases, details) = if method == Method::Tau {
         let p = plan_tau_arms(
             &dmp,
@@ -386,8 +387,16 @@ fn generate_classical<const N: usize>(
             "tau_start_s": p.tau_start,
             "attempts": p.attempts,
             "max_tau_s": p.max_tau,
+            "tau0_factor": p.tau0_factor,
             "kernels": classical.kernels,
         });
+        if p.tau0_factor > 1.0 {
+            warnings.push(format!(
+                "TC-DMP: no gamma_a kept the acceleration within the limits at the \
+                 demonstration's time scale; its nominal duration was made {:.3}x longer",
+                p.tau0_factor
+            ));
+        }
         (p.trajectories, p.phases, d)
     };
     timings.solve_ms = ms(t);
@@ -411,7 +420,7 @@ fn generate_classical<const N: usize>(
                 deviation,
                 status: "n/a".into(),
                 details: details.clone(),
-                warnings: vec![],
+                warnings: warnings.clone(),
             }
         })
         .collect())

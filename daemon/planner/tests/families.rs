@@ -45,6 +45,28 @@ fn tc_dmp_keeps_the_velocity_curve_at_both_ends_of_each_step() {
     assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
 }
 
+/// A joint demonstration for which no γ_a keeps TC-DMP's acceleration within the limits at the
+/// demonstration's own time scale (acceleration −10.76 against 9.8 rad/s² at 2.046 s, at every
+/// γ_a up to 20): the search is run again with a longer nominal τ0, and the plan says so.
+#[test]
+fn tc_dmp_slows_the_nominal_time_scale_where_no_gamma_a_keeps_the_acceleration() {
+    let config = bilbo_config::defaults().unwrap();
+    let envelope = config.planner_envelopes().0;
+    let cases = joint_demo_family(2026, 60, &envelope);
+    let case = cases.iter().find(|c| c.name == "joint-2026-11").unwrap();
+    let outcome = run_joint_case(case, bilbo_config::Method::Tc, &config);
+    eprintln!("{}: {:?}", case.name, outcome.warnings);
+    assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+    assert!(
+        outcome
+            .warnings
+            .iter()
+            .any(|w| w.contains("nominal duration was made")),
+        "{:?}",
+        outcome.warnings
+    );
+}
+
 /// The FR3 curve kept at positions ahead of the plan (`limits.curve_tracking_rad`): with an
 /// allowance of 0.1 rad every method's plan of a case that rides the curve near the limits is
 /// within the robot's curve 0.1 rad ahead of every planned position; planned without the
