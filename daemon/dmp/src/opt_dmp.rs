@@ -261,7 +261,10 @@ pub fn plan_together(
             .map(|(d, _)| (d.basis != first.basis).then(|| Problem::new(&d.basis, tau, cfg, rest)))
             .collect();
         let problem = |a: usize| own[a].as_ref().unwrap_or(&shared);
-        let results: Vec<Result<Solved, DmpError>> = (0..arms.len() * JOINTS)
+        // The first joint that fails at this τ decides it: every joint is solved again at the
+        // longer τ, so the others' answers at this one are not needed, and collecting into a
+        // `Result` stops the pass from starting more joints (those running finish).
+        let results: Result<Vec<Solved>, DmpError> = (0..arms.len() * JOINTS)
             .into_par_iter()
             .map(|k| {
                 let (a, j) = (k / JOINTS, k % JOINTS);
@@ -269,32 +272,32 @@ pub fn plan_together(
                 problem(a).solve_joint_recovering(j, &dmp.weights[j], offsets[a][j], limits, cfg)
             })
             .collect();
-        let failed = results.iter().find_map(|r| match r {
+        let results = match results {
+            Ok(results) => results,
             Err(
                 e @ (DmpError::Infeasible { joint, .. }
                 | DmpError::Solver { joint, .. }
                 | DmpError::NoConvergence { joint, .. }),
-            ) => Some((*joint, e.to_string())),
-            _ => None,
-        });
-        if let Some((joint, reason)) = failed {
-            let next = tau * cfg.tau_growth;
-            if next > max_tau + 1e-9 {
-                return Err(DmpError::Infeasible { joint, tau, reason });
+            ) => {
+                let reason = e.to_string();
+                let next = tau * cfg.tau_growth;
+                if next > max_tau + 1e-9 {
+                    return Err(DmpError::Infeasible { joint, tau, reason });
+                }
+                warnings.push(format!(
+                    "recovered: {reason} at tau = {tau:.3} s; lengthened tau to {next:.3} s"
+                ));
+                tau = next;
+                continue;
             }
-            warnings.push(format!(
-                "recovered: {reason} at tau = {tau:.3} s; lengthened tau to {next:.3} s"
-            ));
-            tau = next;
-            continue;
-        }
+            Err(e) => return Err(e),
+        };
         let mut plans = Vec::with_capacity(arms.len());
         let mut results = results.into_iter();
         for (a, (dmp, _)) in arms.iter().enumerate() {
             let mut solved = Vec::with_capacity(JOINTS);
             let mut arm_warnings = warnings.clone();
             for r in results.by_ref().take(JOINTS) {
-                let r = r?;
                 if let Some(note) = r.recovery {
                     arm_warnings.push(note);
                 }
