@@ -26,6 +26,7 @@
 pub mod await_hold;
 pub mod driver;
 pub mod error;
+pub mod exit;
 pub mod franka_backend;
 pub mod franka_convert;
 pub mod intake;
@@ -43,6 +44,7 @@ pub mod wire;
 pub use await_hold::AwaitHold;
 pub use driver::{ArmDriver, SimDriver};
 pub use error::ArmError;
+pub use exit::{Ending, end_motion_at_exit};
 pub use franka_backend::{FrankaArm, FrankaConfig, FrankaRobot};
 pub use franka_convert::ReportedVelocityLimits;
 pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};

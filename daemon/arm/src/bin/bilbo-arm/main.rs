@@ -23,7 +23,7 @@ use bilbo_arm::ArmError;
 use bilbo_arm::{
     ArmDriver, AwaitHold, FrankaConfig, FrankaRobot, IntakeSettings, IntakeStep, JitterBuffer,
     Reconnect, ReconnectPolicy, RecoverRequests, Rejoin, RejoinOutcome, RobotHistory,
-    SetpointIntake, SimConfig, SimDriver, StreamRecovery, wire,
+    SetpointIntake, SimConfig, SimDriver, StreamRecovery, end_motion_at_exit, wire,
 };
 use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
 use bilbo_control_core::{Schedule, ScheduleError, wait_for_next_tick};
@@ -825,6 +825,7 @@ impl<'a> ArmProcess<'a> {
         let clock = MonotonicClock;
         let mut schedule = Schedule::new(monotonic_ns(), period_here.unwrap_or(1_000_000))?;
         health.state.store(1, Ordering::Relaxed);
+        let mut last_commanded = None;
         while termination.requested().is_none() {
             let state = if period_here.is_some() {
                 let wake = wait_for_next_tick(&clock, &mut schedule);
@@ -870,6 +871,19 @@ impl<'a> ArmProcess<'a> {
             self.cycle.seq += 1;
             self.publish_state(&state, health);
             self.command(driver, self.cycle.tick, &state)?;
+            last_commanded = Some(state);
+        }
+        // Asked to end: the motion ends here, not by the robot counting lost cycles into a
+        // communication reflex (`bilbo_arm::exit`).
+        // Best effort: a robot that cannot be reached any more cannot be told either.
+        if let Some(state) = &last_commanded {
+            match end_motion_at_exit(driver, state) {
+                Ok(ending) => tracing::info!("{} arm: at exit: {ending:?}", self.arm.name()),
+                Err(e) => tracing::warn!(
+                    "{} arm: the motion could not be ended at exit: {e}",
+                    self.arm.name()
+                ),
+            }
         }
         Ok(())
     }
