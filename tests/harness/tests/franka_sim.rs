@@ -712,9 +712,11 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 // 0.88-0.92) got through two plans, then the right simulator refused a commanded J2 velocity
 // 0.04 % over its limit (judged at the measured position: now planned with
 // limits.curve_tracking_rad). A sixth (physics 0.94) stopped on a measured J1 2.79 rad/s
-// against 2.619, commanded 2.51. See docs/real-arm.md.
+// against 2.619, commanded 2.51. Runs seven and eight: the episode succeeded, and the left
+// simulator then logged 20 lost command cycles while bilboctl stopped the stack (the control
+// first, the arms last). See docs/real-arm.md.
 #[test]
-#[ignore = "two franka-sims on 2 cores: the simulated joints overshoot (docs/real-arm.md)"]
+#[ignore = "two franka-sims on 2 cores: the simulated joints overshoot, and a simulator counts lost cycles while the stack stops (docs/real-arm.md)"]
 fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
     let Some(setup) = franka_sim::setup("both_arms_on_franka_sim_demo") else {
         return;
