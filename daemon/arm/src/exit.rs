@@ -1,10 +1,12 @@
-//! What the arm process does with a running motion when it is asked to end.
+//! What the arm process does with a running motion when it is asked to end, or when its
+//! setpoint stream's writer (the daemon) has left in order.
 //!
 //! A robot whose motion generator stops receiving commands counts the cycles it lost and,
 //! after 20, aborts the motion with a communication reflex (`communication_constraints_violation`),
 //! which an operator then has to recover from before the next motion. A process that exits —
 //! `systemctl stop`, Ctrl-C — therefore ends the motion itself, in the one cycle after its
-//! last command:
+//! last command ([`end_motion_at_exit`]); an arm whose daemon stopped in order finishes a
+//! motion that holds still the same way ([`finish_if_still`]):
 //!
 //! - **finished** at that last command when the arm holds still (FCI's `motion_finished`: the
 //!   robot stays where it was commanded and is idle);
@@ -44,16 +46,34 @@ pub fn end_motion_at_exit<D: ArmDriver>(
     if last.mode != ArmMode::Moving {
         return Ok(Ending::NoMotion);
     }
-    let still = last
-        .dq_d
-        .iter()
-        .zip(&last.ddq_d)
-        .all(|(v, a)| v.abs() <= STILL_VELOCITY && a.abs() <= STILL_ACCELERATION);
-    if still {
+    if holds_still(last) {
         driver.finish_motion()?;
         Ok(Ending::Finished)
     } else {
         driver.stop()?;
         Ok(Ending::Stopped)
     }
+}
+
+/// The same end for a stream whose writer has *left* (the daemon stopped in order and dropped
+/// its setpoint port): the arm that holds still is finished at its last command and waits,
+/// idle, for the next daemon's stream; an arm that moves is left to run dry and be stopped by
+/// the robot, as when the daemon dies or freezes (a writer that is only frozen has not left).
+/// True when it finished the motion.
+pub fn finish_if_still<D: ArmDriver>(driver: &mut D, last: &ArmState) -> Result<bool, ArmError> {
+    if last.mode != ArmMode::Moving || !holds_still(last) {
+        return Ok(false);
+    }
+    driver.finish_motion()?;
+    Ok(true)
+}
+
+/// The last command's velocity and acceleration are within [`STILL_VELOCITY`] and
+/// [`STILL_ACCELERATION`] on every joint.
+fn holds_still(state: &ArmState) -> bool {
+    state
+        .dq_d
+        .iter()
+        .zip(&state.ddq_d)
+        .all(|(v, a)| v.abs() <= STILL_VELOCITY && a.abs() <= STILL_ACCELERATION)
 }

@@ -44,7 +44,7 @@ pub mod wire;
 pub use await_hold::AwaitHold;
 pub use driver::{ArmDriver, SimDriver};
 pub use error::ArmError;
-pub use exit::{Ending, end_motion_at_exit};
+pub use exit::{Ending, end_motion_at_exit, finish_if_still};
 pub use franka_backend::{FrankaArm, FrankaConfig, FrankaRobot};
 pub use franka_convert::ReportedVelocityLimits;
 pub use intake::{HandedOn, IntakeCounters, IntakeSettings, IntakeStep, SetpointIntake};

@@ -4,7 +4,9 @@
 
 mod common;
 
-use bilbo_arm::{ArmDriver, ArmMode, Ending, SimConfig, SimDriver, end_motion_at_exit};
+use bilbo_arm::{
+    ArmDriver, ArmMode, Ending, SimConfig, SimDriver, end_motion_at_exit, finish_if_still,
+};
 use bilbo_config::RobotModel;
 use common::{HOME, min_jerk, sp, with_hold};
 
@@ -58,4 +60,22 @@ fn an_idle_arm_is_left_alone() {
         end_motion_at_exit(&mut d, &state).unwrap(),
         Ending::NoMotion
     );
+}
+
+#[test]
+fn a_left_stream_finishes_a_holding_arm_and_leaves_a_moving_one_alone() {
+    let fer = RobotModel::Fer.limits();
+    let mut d = SimDriver::new(&fer, HOME, SimConfig::default()).unwrap();
+    let traj = with_hold(min_jerk(0, 0.2, 1.0, HOME), 200);
+    let last = stream(&mut d, &traj);
+    assert!(finish_if_still(&mut d, &last).unwrap());
+    let after = d.read_state().unwrap();
+    assert_eq!(after.mode, ArmMode::Idle, "{after:?}");
+    assert!(after.fault.is_none(), "{:?}", after.fault);
+
+    let mut d = SimDriver::new(&fer, HOME, SimConfig::default()).unwrap();
+    let traj = min_jerk(0, 0.4, 1.0, HOME);
+    let last = stream(&mut d, &traj[..traj.len() / 2]);
+    assert!(!finish_if_still(&mut d, &last).unwrap());
+    assert_eq!(d.read_state().unwrap().mode, ArmMode::Moving);
 }

@@ -23,7 +23,8 @@ use bilbo_arm::ArmError;
 use bilbo_arm::{
     ArmDriver, AwaitHold, FrankaConfig, FrankaRobot, IntakeSettings, IntakeStep, JitterBuffer,
     Reconnect, ReconnectPolicy, RecoverRequests, Rejoin, RejoinOutcome, RobotHistory,
-    SetpointIntake, SimConfig, SimDriver, StreamRecovery, end_motion_at_exit, wire,
+    SetpointIntake, SimConfig, SimDriver, StreamRecovery, end_motion_at_exit, finish_if_still,
+    wire,
 };
 use bilbo_config::{ArmBackendKind, BilboConfig, JointLimits, RealtimePolicy};
 use bilbo_control_core::{Schedule, ScheduleError, wait_for_next_tick};
@@ -42,7 +43,7 @@ use bilbo_shm_types::{
 use clap::{Parser, ValueEnum};
 use iceoryx2::port::reader::EntryHandle;
 use iceoryx2::port::writer::{EntryHandleMutError, WriterCreateError};
-use iceoryx2::prelude::ipc;
+use iceoryx2::prelude::{PortFactory, ipc};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum Which {
@@ -545,6 +546,15 @@ impl<'a> ArmProcess<'a> {
         })
     }
 
+    /// The setpoint blackboard is open and has no writer any more: its daemon stopped in
+    /// order (a frozen or killed one still counts as a writer until the dead node is cleaned
+    /// up).
+    fn writer_left(&self) -> bool {
+        self.setpoint_in
+            .as_ref()
+            .is_some_and(|(board, ..)| board.dynamic_config().number_of_writers() == 0)
+    }
+
     /// Opens the setpoint blackboard once bilbo-control has created it.
     fn connect_setpoints(&mut self) -> bool {
         if self.setpoint_in.is_some() {
@@ -871,6 +881,19 @@ impl<'a> ArmProcess<'a> {
             self.cycle.seq += 1;
             self.publish_state(&state, health);
             self.command(driver, self.cycle.tick, &state)?;
+            if self.writer_left() && finish_if_still(driver, &state).map_err(arm_error(self.arm))? {
+                // What the buffer still holds of the left stream would start a new motion
+                // that nothing feeds.
+                self.jitter.reset();
+                if let Some(r) = &mut self.rejoin {
+                    r.clear();
+                }
+                tracing::info!(
+                    "{} arm: the setpoint stream's writer left while the arm held still: \
+                     motion finished at its last command; idle until the next stream",
+                    self.arm.name()
+                );
+            }
             last_commanded = Some(state);
         }
         // Asked to end: the motion ends here, not by the robot counting lost cycles into a
