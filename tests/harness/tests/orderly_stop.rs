@@ -8,12 +8,13 @@
 
 use std::time::{Duration, Instant};
 
+use bilbo_harness::events;
 use bilbo_harness::full::{ArmStateWatch, FullStack, Peer, STEP};
-use bilbo_shm_types::{Arm, ArmMode};
+use bilbo_shm_types::{Arm, ArmMode, EpisodeMode, EventKind};
 
 #[test]
 fn the_daemon_stopped_in_order_leaves_both_arms_idle_without_a_fault() {
-    let mut f = FullStack::start(&[]);
+    let mut f = FullStack::start(&["--set", "episode.max_actions_dynamic_only=1"]);
     let watch = [
         ArmStateWatch::open(&f.stack, Arm::Left),
         ArmStateWatch::open(&f.stack, Arm::Right),
@@ -24,6 +25,20 @@ fn the_daemon_stopped_in_order_leaves_both_arms_idle_without_a_fault() {
     };
     f.stack
         .wait_for("both arms to hold", STEP, |_| watch.iter().all(moving));
+    // A whole episode first: while the daemon lives, its writer never counts as left.
+    let id = f.start_accepted(EpisodeMode::DynamicOnly);
+    let end = f.wait_end(id);
+    // One fling, then the episode ends (the surrogate bag may or may not be open): ended, not
+    // aborted.
+    assert_ne!(
+        events::kind(&end),
+        EventKind::EpisodeAborted,
+        "{}",
+        events::text(&end)
+    );
+    f.wait_clear();
+    let left = "the setpoint stream's writer left";
+    assert!(!f.stack.logs().contains(left), "{}", f.stack.logs());
     f.stop(Peer::Control);
     let idle = |w: &ArmStateWatch| {
         w.get()
@@ -33,6 +48,12 @@ fn the_daemon_stopped_in_order_leaves_both_arms_idle_without_a_fault() {
         .wait_for("both arms idle without a fault", STEP, |_| {
             watch.iter().all(idle)
         });
+    assert_eq!(
+        f.stack.logs().matches(left).count(),
+        2,
+        "{}",
+        f.stack.logs()
+    );
     // Past the arms' lost-packet limit (500 cycles in the harness): still idle, no fault.
     let until = Instant::now() + Duration::from_millis(1500);
     while Instant::now() < until {
