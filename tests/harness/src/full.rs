@@ -449,6 +449,20 @@ impl FullStack {
         })
     }
 
+    /// Runs an episode in `mode` to its end and insists it was not aborted (it may succeed or
+    /// fail: the surrogate bag decides); returns the ending event.
+    pub fn run_episode_unaborted(&mut self, mode: EpisodeMode) -> EpisodeEvent {
+        let id = self.start_accepted(mode);
+        let end = self.wait_end(id);
+        assert_ne!(
+            events::kind(&end),
+            EventKind::EpisodeAborted,
+            "{}",
+            events::text(&end)
+        );
+        end
+    }
+
     /// Waits until both arms stream an action that started in `stage` — the `nth` such action
     /// of the episode (from 1) or a later one, should the status have shown none of the `nth`
     /// one's motion in time (a refinement step lasts 0.56 s; the status comes every 100 ms

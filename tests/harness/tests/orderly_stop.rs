@@ -8,9 +8,8 @@
 
 use std::time::{Duration, Instant};
 
-use bilbo_harness::events;
 use bilbo_harness::full::{ArmStateWatch, FullStack, Peer, STEP};
-use bilbo_shm_types::{Arm, ArmMode, EpisodeMode, EventKind};
+use bilbo_shm_types::{Arm, ArmMode, EpisodeMode};
 
 #[test]
 fn the_daemon_stopped_in_order_leaves_both_arms_idle_without_a_fault() {
@@ -26,16 +25,8 @@ fn the_daemon_stopped_in_order_leaves_both_arms_idle_without_a_fault() {
     f.stack
         .wait_for("both arms to hold", STEP, |_| watch.iter().all(moving));
     // A whole episode first: while the daemon lives, its writer never counts as left.
-    let id = f.start_accepted(EpisodeMode::DynamicOnly);
-    let end = f.wait_end(id);
-    // One fling, then the episode ends (the surrogate bag may or may not be open): ended, not
-    // aborted.
-    assert_ne!(
-        events::kind(&end),
-        EventKind::EpisodeAborted,
-        "{}",
-        events::text(&end)
-    );
+    // One fling, then the episode ends (the surrogate bag may or may not be open).
+    f.run_episode_unaborted(EpisodeMode::DynamicOnly);
     f.wait_clear();
     let left = "the setpoint stream's writer left";
     assert!(!f.stack.logs().contains(left), "{}", f.stack.logs());

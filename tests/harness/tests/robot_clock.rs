@@ -7,10 +7,9 @@
 use std::time::Instant;
 
 use bilbo_harness::commanded::check_commanded;
-use bilbo_harness::events;
 use bilbo_harness::faults::check_everything_received;
 use bilbo_harness::full::FullStack;
-use bilbo_shm_types::{EpisodeMode, EventKind};
+use bilbo_shm_types::EpisodeMode;
 
 #[test]
 fn arms_at_0_95_and_1_04_of_nominal_get_every_setpoint_of_a_fling_exactly_once_in_order() {
@@ -30,14 +29,7 @@ fn arms_at_0_95_and_1_04_of_nominal_get_every_setpoint_of_a_fling_exactly_once_i
             &["--set", "arms.right.sim_clock_rate=1.04"],
         ],
     );
-    let id = f.start_accepted(EpisodeMode::DynamicOnly);
-    let end = f.wait_end(id);
-    assert_ne!(
-        events::kind(&end),
-        EventKind::EpisodeAborted,
-        "{}",
-        events::text(&end)
-    );
+    f.run_episode_unaborted(EpisodeMode::DynamicOnly);
     let (ended, leftovers) = f.finish();
     check_everything_received(&ended);
     leftovers.assert_none();
