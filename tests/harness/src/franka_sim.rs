@@ -14,20 +14,30 @@ use std::net::{TcpListener, TcpStream};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::rc::Rc;
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use bilbo_shm_types::{ControlStatus, EpisodeEvent};
 
 use crate::full::FullStack;
 
-/// Where franka-sim is installed.
+/// Where franka-sim is installed, and this test's turn to run simulators.
 #[derive(Debug, Clone)]
 pub struct FrankaSimSetup {
     /// The venv's python.
     pub python: PathBuf,
     /// The FR3 MJCF model.
     pub mjcf: PathBuf,
+    /// Held while any of the test's simulators (each holds a clone) or the setup lives.
+    _turn: Rc<MutexGuard<'static, ()>>,
 }
+
+/// One franka-sim test at a time in a test binary. Each simulator wants most of a core to keep
+/// its robot's clock (see [`SIM_NICE`]): two tests' simulators and stacks side by side on a
+/// 2-core machine slow each other's robots, and the two-simulator episode does not survive
+/// sharing the cores with a third simulator.
+static ONE_TEST_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The setup from the environment, or `None` after saying why `test` is skipped (a failure
 /// under `CI=true`).
@@ -39,7 +49,15 @@ pub fn setup(test: &str) -> Option<FrankaSimSetup> {
     };
     let why = match (var("BILBO_FRANKA_SIM_PYTHON"), var("BILBO_FRANKA_SIM_MJCF")) {
         (Some(python), Some(mjcf)) if python.exists() && mjcf.exists() => {
-            return Some(FrankaSimSetup { python, mjcf });
+            // A test that failed holding the turn poisons it; the next one still runs.
+            let turn = ONE_TEST_AT_A_TIME
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            return Some(FrankaSimSetup {
+                python,
+                mjcf,
+                _turn: Rc::new(turn),
+            });
         }
         (Some(python), Some(mjcf)) => format!(
             "BILBO_FRANKA_SIM_PYTHON ({}) or BILBO_FRANKA_SIM_MJCF ({}) does not exist",
@@ -84,12 +102,14 @@ const START_TIMEOUT: Duration = Duration::from_secs(120);
 
 /// The simulator's nice value. A robot's controller runs on its own computer at its own
 /// 1 kHz, whatever the control PC does; franka-sim runs its physics, its state stream and its
-/// limit checks in one Python process (one core at most, through the interpreter lock) on the
-/// PC's cores. On this shared 2-core machine, with other builds at a load of 6–8, it was measured
-/// at a median of 186 states/s and 0.18 of real time at the default priority, so an episode's
-/// 16 260 samples took two minutes. Raised above the builds it stays closer to its own clock;
-/// where raising is not allowed (not root, no CAP_SYS_NICE) it runs at the default and is only
-/// slower.
+/// limit checks in one Python process on the PC's cores. On this shared 2-core machine, with
+/// other builds at a load of 6–8, it was measured at a median of 186 states/s and 0.18 of real
+/// time at the default priority, so an episode's 16 260 samples took two minutes. Raised above
+/// the builds it stays closer to its own clock; where raising is not allowed (not root, no
+/// CAP_SYS_NICE) it runs at the default and is only slower. Real-time priority (SCHED_FIFO 10,
+/// below the stack's own real-time threads) was tried for two simulators: they kept their
+/// 1 kHz better, but took the cores from the stack's other processes, and the runs ended on
+/// lost command cycles on both robots at once (`docs/real-arm.md`).
 const SIM_NICE: i32 = -10;
 
 impl FrankaSim {

@@ -23,4 +23,4 @@ pub mod soak;
 pub mod stack;
 
 pub use motion::{quintic_move, to_samples};
-pub use stack::{Proc, Stack, bin_path, read_arm_record};
+pub use stack::{Proc, Stack, bin_path, read_arm_record, release_bin_path};

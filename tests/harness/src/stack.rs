@@ -16,6 +16,39 @@ use iceoryx2::port::client::Client;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::ipc;
 
+/// A binary of the workspace's release build (`<target>/release/<name>`, beside the running
+/// test's own profile directory), or `None` after saying why `test` is skipped: a failure
+/// under `CI=true`, where `.ci/run` builds them (`cargo build --release --workspace --bins`)
+/// before the tests. For a test whose outcome depends on the stack's CPU use beside other
+/// processes that need the cores (two franka-sims on a 2-core machine): a debug build's
+/// processes take several times a release build's. Cargo does not rebuild it for the test, so
+/// it is as fresh as the last release build; the path is printed.
+pub fn release_bin_path(test: &str, name: &str) -> Option<PathBuf> {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test> → target/release/<name>
+    let path = exe
+        .parent()
+        .and_then(Path::parent)
+        .and_then(Path::parent)
+        .expect("test executable in target/<profile>/deps")
+        .join("release")
+        .join(name);
+    if path.exists() {
+        eprintln!("{test}: running the release build's {}", path.display());
+        return Some(path);
+    }
+    let why = format!(
+        "{} is not built: run `cargo build --release --workspace --bins` first (`.ci/run` does)",
+        path.display()
+    );
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "{test}: {why}; under CI=true this test must run"
+    );
+    eprintln!("SKIPPED {test}: {why}");
+    None
+}
+
 /// A binary of the workspace, next to the running test executable.
 pub fn bin_path(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");

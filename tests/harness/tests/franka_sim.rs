@@ -134,6 +134,29 @@ const MARKER_AGE: &str = "episode.max_marker_age_s=5";
 /// run refused a J2 velocity whose limit was the curve's at least 0.04 rad ahead of the plan.
 const CURVE_TRACKING: &str = "limits.curve_tracking_rad=0.1";
 
+/// The share of the limits the two-simulator episode plans with (default 0.98). franka-sim
+/// judges the *measured* joint speed against the FR3's velocity curve (plus 0.1 rad/s), and its
+/// simulated servo, even with its physics at real time, was measured at up to 1.45x the
+/// commanded speed on J1 and J3 in the fling (`docs/real-arm.md`): at 0.98, a commanded J1 of
+/// 2.51 rad/s was measured at 2.83 against 2.619. At 0.75 the highest measured in 13 runs was
+/// J3 2.69 rad/s against 2.72; at 0.7 the episode itself failed 2 of 3 runs (the refinement
+/// spent its budget). A real FR3's controller follows its command far closer: this is room for
+/// the simulator's servo, not for our commands.
+const TWO_SIM_MARGIN: &str = "limits.margin=0.75";
+
+/// The divergence bound (samples) of the two-simulator episode (default 20, for two robots'
+/// controllers whose clocks are crystals). Each franka-sim paces its robot's clock by its own
+/// sleeps on this shared machine, and two of them were measured up to 1.5 % apart in rate: over
+/// the 11 s fling that is about 170 samples. Measured over the passing runs: at most 59.
+const TWO_SIM_DIVERGENCE: u64 = 250;
+
+/// The daemon holds `/dev/cpu_dma_latency` at 0 while it runs (default off): the CPUs poll
+/// instead of halting when idle. On this VM a halted virtual CPU is handed back to the host, and
+/// waking it for a simulator's 1 ms sleeps took long enough that two franka-sims beside a
+/// release-built stack ran at 0.71-0.76 of real time and 390-520 states/s (medians); held at 0,
+/// 0.94 and 870-890 states/s.
+const CPU_DMA_LATENCY: &str = "control.cpu_dma_latency=true";
+
 /// How long a measurement waits for perception's settled metrics (default 10 s), for the same
 /// reason: an episode here aborted before its first action with "perception gave no settled
 /// metrics in time".
@@ -704,21 +727,19 @@ fn a_reflex_the_robot_raises_reaches_the_daemon_by_name_and_stops_the_other_arm(
 /// cycle's worth of patience (no reflex, no lost-cycles abort). The two robots' clocks are two
 /// Python processes' paces on this shared machine, so the arms' plans drift apart by design
 /// and the divergence bound is widened (see `docs/robot-clock.md`, "Two arms, two clocks").
-// Not reliable on this 2-core machine: in 4 of 4 runs (2026-12-23, at limits.margin 0.98, 0.9,
-// 0.6 and 0.6) one of the two simulators, each at about half a core (physics at 0.46-0.56 of real
-// time against 340-410 states/s), stopped the motion on its safety check of the *measured*
-// joint velocity (joint_velocity_violation alone: J2 -2.75, J6 -3.94 and -3.88, J3 2.81 rad/s
-// against 2.62-3.69), never on a commanded-motion check. A fifth run (2026-12-24, physics at
-// 0.88-0.92) got through two plans, then the right simulator refused a commanded J2 velocity
-// 0.04 % over its limit (judged at the measured position: now planned with
-// limits.curve_tracking_rad). A sixth (physics 0.94) stopped on a measured J1 2.79 rad/s
-// against 2.619, commanded 2.51. Runs seven and eight: the episode succeeded, and the left
-// simulator then logged 20 lost command cycles while bilboctl stopped the stack (the control
-// first, the arms last). See docs/real-arm.md.
+///
+/// Two simulators need most of this 2-core machine to keep their clocks, so the stack is the
+/// release build (a debug build's processes took 0.7-0.9 of a core beside them, a release
+/// build's about 0.3), the daemon holds `/dev/cpu_dma_latency` ([`CPU_DMA_LATENCY`]) and the
+/// plans leave room for the simulated servo's overshoot ([`TWO_SIM_MARGIN`]). Without those,
+/// 0 of 9 runs on 2026-12-23/24 passed (`docs/real-arm.md`).
 #[test]
-#[ignore = "two franka-sims on 2 cores: the simulated joints overshoot, and a simulator counts lost cycles while the stack stops (docs/real-arm.md)"]
 fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
-    let Some(setup) = franka_sim::setup("both_arms_on_franka_sim_demo") else {
+    let test = "both_arms_on_franka_sim_demo";
+    let Some(bilboctl) = bilbo_harness::release_bin_path(test, "bilboctl") else {
+        return;
+    };
+    let Some(setup) = franka_sim::setup(test) else {
         return;
     };
     let t0 = Instant::now();
@@ -734,7 +755,9 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
             format!("arms.{arm}.realtime=ignore"),
         ]);
     }
-    sets.push(format!("control.max_index_divergence={EPISODE_DIVERGENCE}"));
+    sets.push(format!("control.max_index_divergence={TWO_SIM_DIVERGENCE}"));
+    sets.push(CPU_DMA_LATENCY.to_owned());
+    sets.push(TWO_SIM_MARGIN.to_owned());
     sets.extend(
         [
             MARKER_AGE,
@@ -746,7 +769,7 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
         .map(str::to_owned),
     );
     let out = dir.path().join("demo");
-    let mut demo = std::process::Command::new(bilbo_harness::bin_path("bilboctl"));
+    let mut demo = std::process::Command::new(bilboctl);
     demo.arg("demo").arg("--out").arg(&out);
     for kv in &sets {
         demo.args(["--set", kv]);
@@ -786,11 +809,16 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
         }
         divergences.extend(d);
     }
+    // A failed run's files stay for a look: the arms' logs and commanded records, the
+    // recording, the simulators' logs.
+    let kept = (!result.status.success()).then(|| dir.keep());
     assert!(
         result.status.success(),
-        "bilboctl demo did not succeed:\n{text}\nfranka-sim left:\n{}\nfranka-sim right:\n{}",
+        "bilboctl demo did not succeed (its files are kept in {kept:?}):\n{text}\nfranka-sim \
+         left:\n{}\nfranka-sim right:\n{}\nthe stack's warnings and errors:\n{}",
         logs[0],
-        logs[1]
+        logs[1],
+        stack_warnings(&out.join("logs"))
     );
     assert!(text.contains("succeeded"), "{text}");
     for (arm, log) in ["left", "right"].iter().zip(&logs) {
@@ -807,12 +835,36 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
     );
     for d in &divergences {
         assert!(
-            d.max <= EPISODE_DIVERGENCE,
-            "{d}: beyond the episode's control.max_index_divergence of {EPISODE_DIVERGENCE}"
+            d.max <= TWO_SIM_DIVERGENCE,
+            "{d}: beyond the episode's control.max_index_divergence of {TWO_SIM_DIVERGENCE}"
         );
     }
     eprintln!("{}", text.lines().last().unwrap_or(""));
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// Every warning and error line of the stack's logs in `dir` (`bilboctl demo`'s `logs/`), each
+/// prefixed with its file's name: what the arm processes and the daemon saw of a failure.
+fn stack_warnings(dir: &std::path::Path) -> String {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    files.sort();
+    let mut out = String::new();
+    for path in files {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        for line in text
+            .lines()
+            .filter(|l| l.contains("WARN") || l.contains("ERROR"))
+        {
+            out.push_str(&format!("{}: {line}\n", name.as_deref().unwrap_or("?")));
+        }
+    }
+    out
 }
 
 /// The divergence between the arms on one plan both streamed, in samples (ms of trajectory).
