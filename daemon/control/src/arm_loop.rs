@@ -165,6 +165,11 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         let fresh_state = self.read_state(wake);
         if let Some(state) = &fresh_state {
             self.rehold_if_idle_elsewhere(state);
+            let hold = self.streamer.commanded().q;
+            self.mine().idle_elsewhere.store(
+                crate::rehold::idle_elsewhere(state, &hold),
+                Ordering::Relaxed,
+            );
         }
         self.take_command(wake);
         self.stream_due(wake, fresh_state);

@@ -224,6 +224,17 @@ pub enum ExecuteRefusal {
         /// Its loop mode.
         mode: &'static str,
     },
+    /// An arm reports itself idle at a commanded position of its own
+    /// ([`crate::rehold::idle_elsewhere`]).
+    #[error(
+        "refused: the {arm} arm is idle at a commanded position of its own, not following the \
+         daemon's hold (a restarted, reconnected or recovered robot the hold has not moved to \
+         yet, or one outside the limits, which the daemon's fault names)"
+    )]
+    IdleElsewhere {
+        /// Which arm.
+        arm: &'static str,
+    },
     /// Nothing to execute.
     #[error("refused: no trajectory has been received")]
     NoTrajectory,

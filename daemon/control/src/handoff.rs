@@ -219,6 +219,9 @@ pub struct ArmShared {
     pub realtime: AtomicBool,
     /// Tick records dropped because the supervisor did not drain them in time.
     pub records_dropped: AtomicU64,
+    /// The arm's newest state has it idle at a commanded position of its own, not following
+    /// the hold ([`crate::rehold::idle_elsewhere`]): the plan gate refuses plans meanwhile.
+    pub idle_elsewhere: AtomicBool,
     /// Recoveries the operator asked of the arm so far: the thread passes the count on to the
     /// arm process (`bilbo_shm_types::ArmRequest`).
     pub recover_requests: AtomicU64,
@@ -256,6 +259,7 @@ impl ArmShared {
             stops: AtomicU64::new(0),
             realtime: AtomicBool::new(false),
             records_dropped: AtomicU64::new(0),
+            idle_elsewhere: AtomicBool::new(false),
             recover_requests: AtomicU64::new(0),
             commands: ArrayQueue::new(4),
             returned: ArrayQueue::new(4),

@@ -219,6 +219,14 @@ impl PlanGate {
                 });
             }
         }
+        for arm in Arm::BOTH {
+            if shared.arms[arm.index()]
+                .idle_elsewhere
+                .load(Ordering::Relaxed)
+            {
+                return Err(ExecuteRefusal::IdleElsewhere { arm: arm.name() });
+            }
+        }
         let Some(rx) = self.newest.take() else {
             return Err(ExecuteRefusal::NoTrajectory);
         };
@@ -295,5 +303,62 @@ impl PlanGate {
             rejection,
         })?;
         Ok(plan.samples())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gate() -> PlanGate {
+        let (left, right) = bilbo_config::load(None, &[])
+            .expect("the embedded defaults")
+            .config
+            .arm_limits();
+        let setup = |limits| ArmSetup {
+            limits,
+            model: RobotModelCode::Fr3,
+        };
+        PlanGate::new(
+            [setup(left), setup(right)],
+            bilbo_trajectory::RestTolerance::default(),
+            2,
+            16,
+        )
+    }
+
+    fn holding() -> Shared {
+        let shared = Shared::default();
+        for a in &shared.arms {
+            a.mode.store(LoopMode::Holding.code(), Ordering::Relaxed);
+        }
+        shared
+    }
+
+    #[test]
+    fn a_plan_is_refused_while_an_arm_is_idle_at_a_commanded_position_of_its_own() {
+        let mut gate = gate();
+        let shared = holding();
+        shared.arms[Arm::Right.index()]
+            .idle_elsewhere
+            .store(true, Ordering::Relaxed);
+        let refusal = gate.execute(&shared, None, 10).unwrap_err();
+        assert!(
+            matches!(refusal, ExecuteRefusal::IdleElsewhere { arm: "right" }),
+            "{refusal:?}"
+        );
+        assert!(
+            refusal.to_string().contains("right arm is idle"),
+            "{refusal}"
+        );
+        // Once it follows again, the gate goes on to its other checks.
+        shared.arms[Arm::Right.index()]
+            .idle_elsewhere
+            .store(false, Ordering::Relaxed);
+        let refusal = gate.execute(&shared, None, 10).unwrap_err();
+        assert!(
+            matches!(refusal, ExecuteRefusal::NoTrajectory),
+            "{refusal:?}"
+        );
     }
 }

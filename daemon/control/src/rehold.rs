@@ -77,6 +77,16 @@ impl Rehold {
     }
 }
 
+/// Whether the arm, by its fresh `state`, does not follow the daemon's hold at `hold`: it
+/// reports itself idle at a commanded position of its own. A plan verified from the hold would
+/// start where the arm is not commanded: the robot's controller would refuse its first sample
+/// (FCI's start-pose check), or, when the hold cannot move there (outside the limits), the plan
+/// would stream to an arm that takes no motion. The plan gate refuses plans while this holds,
+/// so the refusal names the cause instead of the robot's reflex.
+pub fn idle_elsewhere(state: &ArmState, hold: &Joints) -> bool {
+    state.mode == ArmMode::Idle.code() && !within(&state.q_commanded, hold)
+}
+
 /// Whether `a` and `b` agree within [`START_TOLERANCE`] on every joint (a NaN never does).
 fn within(a: &Joints, b: &Joints) -> bool {
     a.iter()
@@ -187,5 +197,15 @@ mod tests {
         let mut other = BACK;
         other[0] = 0.2;
         assert!(states_until(&mut r, &state(ArmMode::Idle, other), true).is_some());
+    }
+
+    #[test]
+    fn an_arm_idle_off_the_hold_does_not_follow_it_and_one_moving_or_at_the_hold_does() {
+        assert!(idle_elsewhere(&state(ArmMode::Idle, BACK), &HOLD));
+        assert!(!idle_elsewhere(&state(ArmMode::Idle, HOLD), &HOLD));
+        assert!(!idle_elsewhere(&state(ArmMode::Moving, BACK), &HOLD));
+        let mut nan = HOLD;
+        nan[3] = f64::NAN;
+        assert!(idle_elsewhere(&state(ArmMode::Idle, nan), &HOLD));
     }
 }

@@ -10,6 +10,7 @@ mod common;
 
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::sync::atomic::Ordering;
 
 use bilbo_config::JointLimits;
 use bilbo_control::arm_loop::{SetpointSink, StateSource};
@@ -158,7 +159,15 @@ fn an_arm_back_idle_elsewhere_is_held_there_and_every_setpoint_stays_inside_the_
             rig.sent.borrow()[before..].iter().all(|sp| sp.q == START),
             "the hold moves only once the arm stood still for {STILL_STATES} states"
         );
+        assert!(
+            shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            "until then the arm does not follow the hold: the plan gate refuses plans"
+        );
         run(200);
+        assert!(
+            !shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            "held where it is idle, it follows the hold again"
+        );
         let ev = events(shared);
         let reheld: Vec<_> = ev
             .iter()
@@ -212,6 +221,19 @@ fn an_arm_back_outside_the_limits_is_not_held_there_and_nothing_outside_is_sent(
         let sent = rig.sent.borrow();
         inside(limits, &sent);
         assert!(sent.iter().all(|sp| sp.q == START), "the old hold stays");
+        drop(sent);
+        assert!(
+            shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            "an arm the daemon cannot hold does not follow it: the plan gate refuses plans"
+        );
+        // Moved inside by hand, to the hold, and following it again: plans are taken again.
+        {
+            let mut a = rig.arm.borrow_mut();
+            a.q_commanded = START;
+            a.mode = Some(ArmMode::Moving);
+        }
+        run(10);
+        assert!(!shared.arms[0].idle_elsewhere.load(Ordering::Relaxed));
     });
 }
 
