@@ -166,10 +166,10 @@ impl<'a, C: Clock, O: SetpointSink, I: StateSource> ArmLoop<'a, C, O, I> {
         if let Some(state) = &fresh_state {
             self.rehold_if_idle_elsewhere(state);
             let hold = self.streamer.commanded().q;
-            self.mine().idle_elsewhere.store(
-                crate::rehold::idle_elsewhere(state, &hold),
-                Ordering::Relaxed,
-            );
+            let why = crate::rehold::not_following(state, &hold);
+            self.mine()
+                .not_following
+                .store(why.map_or(0, |w| w.code()), Ordering::Relaxed);
         }
         self.take_command(wake);
         self.stream_due(wake, fresh_state);

@@ -224,16 +224,13 @@ pub enum ExecuteRefusal {
         /// Its loop mode.
         mode: &'static str,
     },
-    /// An arm reports itself idle at a commanded position of its own
-    /// ([`crate::rehold::idle_elsewhere`]).
-    #[error(
-        "refused: the {arm} arm is idle at a commanded position of its own, not following the \
-         daemon's hold (a restarted, reconnected or recovered robot the hold has not moved to \
-         yet, or one outside the limits, which the daemon's fault names)"
-    )]
-    IdleElsewhere {
+    /// An arm's newest state has it not following the hold ([`crate::rehold::not_following`]).
+    #[error("refused: the {arm} arm does not follow the daemon's hold: it is {why}")]
+    NotFollowing {
         /// Which arm.
         arm: &'static str,
+        /// Why ([`crate::rehold::NotFollowing::text`]).
+        why: &'static str,
     },
     /// Nothing to execute.
     #[error("refused: no trajectory has been received")]

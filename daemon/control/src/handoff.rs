@@ -219,9 +219,10 @@ pub struct ArmShared {
     pub realtime: AtomicBool,
     /// Tick records dropped because the supervisor did not drain them in time.
     pub records_dropped: AtomicU64,
-    /// The arm's newest state has it idle at a commanded position of its own, not following
-    /// the hold ([`crate::rehold::idle_elsewhere`]): the plan gate refuses plans meanwhile.
-    pub idle_elsewhere: AtomicBool,
+    /// Why the arm's newest state has it not following the hold, as a
+    /// [`crate::rehold::NotFollowing`] code (0: it follows): the plan gate refuses plans
+    /// meanwhile.
+    pub not_following: AtomicU8,
     /// Recoveries the operator asked of the arm so far: the thread passes the count on to the
     /// arm process (`bilbo_shm_types::ArmRequest`).
     pub recover_requests: AtomicU64,
@@ -259,7 +260,7 @@ impl ArmShared {
             stops: AtomicU64::new(0),
             realtime: AtomicBool::new(false),
             records_dropped: AtomicU64::new(0),
-            idle_elsewhere: AtomicBool::new(false),
+            not_following: AtomicU8::new(0),
             recover_requests: AtomicU64::new(0),
             commands: ArrayQueue::new(4),
             returned: ArrayQueue::new(4),

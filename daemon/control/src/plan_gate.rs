@@ -18,6 +18,7 @@ use iceoryx2::prelude::ipc;
 
 use crate::error::ExecuteRefusal;
 use crate::handoff::{PlanBuffer, RtCommand, Shared};
+use crate::rehold::NotFollowing;
 
 /// The trajectory service's subscriber.
 pub type TrajectorySubscriber = Subscriber<ipc::Service, [BimanualSample], TrajectoryHeader>;
@@ -196,8 +197,11 @@ impl PlanGate {
     /// Accepts the newest received trajectory and starts it on both arms at `start_tick`.
     ///
     /// # Errors
-    /// Why not; the trajectory is then forgotten (its buffers return to the pool), and if the
-    /// arms' command queues were full, a stop of both has been requested.
+    /// Why not. Refused for the state of the stack (a latched fault, a stop, an arm not holding
+    /// or not following), the newest trajectory stays, to be checked afresh against the arms'
+    /// hold when asked again; refused on its own account (models, limits), it is forgotten (its
+    /// buffers return to the pool). If the arms' command queues were full, a stop of both has
+    /// been requested.
     pub fn execute(
         &mut self,
         shared: &Shared,
@@ -220,11 +224,14 @@ impl PlanGate {
             }
         }
         for arm in Arm::BOTH {
-            if shared.arms[arm.index()]
-                .idle_elsewhere
-                .load(Ordering::Relaxed)
-            {
-                return Err(ExecuteRefusal::IdleElsewhere { arm: arm.name() });
+            let code = shared.arms[arm.index()]
+                .not_following
+                .load(Ordering::Relaxed);
+            if let Some(why) = NotFollowing::from_code(code) {
+                return Err(ExecuteRefusal::NotFollowing {
+                    arm: arm.name(),
+                    why: why.text(),
+                });
             }
         }
         let Some(rx) = self.newest.take() else {
@@ -336,25 +343,27 @@ mod tests {
     }
 
     #[test]
-    fn a_plan_is_refused_while_an_arm_is_idle_at_a_commanded_position_of_its_own() {
+    fn a_plan_is_refused_while_an_arm_does_not_follow_the_hold() {
         let mut gate = gate();
         let shared = holding();
         shared.arms[Arm::Right.index()]
-            .idle_elsewhere
-            .store(true, Ordering::Relaxed);
+            .not_following
+            .store(NotFollowing::IdleElsewhere.code(), Ordering::Relaxed);
         let refusal = gate.execute(&shared, None, 10).unwrap_err();
         assert!(
-            matches!(refusal, ExecuteRefusal::IdleElsewhere { arm: "right" }),
+            matches!(refusal, ExecuteRefusal::NotFollowing { arm: "right", .. }),
             "{refusal:?}"
         );
         assert!(
-            refusal.to_string().contains("right arm is idle"),
+            refusal
+                .to_string()
+                .contains("right arm does not follow the daemon's hold: it is idle"),
             "{refusal}"
         );
         // Once it follows again, the gate goes on to its other checks.
         shared.arms[Arm::Right.index()]
-            .idle_elsewhere
-            .store(false, Ordering::Relaxed);
+            .not_following
+            .store(0, Ordering::Relaxed);
         let refusal = gate.execute(&shared, None, 10).unwrap_err();
         assert!(
             matches!(refusal, ExecuteRefusal::NoTrajectory),

@@ -77,14 +77,68 @@ impl Rehold {
     }
 }
 
-/// Whether the arm, by its fresh `state`, does not follow the daemon's hold at `hold`: it
-/// reports itself idle at a commanded position of its own. A plan verified from the hold would
-/// start where the arm is not commanded: the robot's controller would refuse its first sample
-/// (FCI's start-pose check), or, when the hold cannot move there (outside the limits), the plan
-/// would stream to an arm that takes no motion. The plan gate refuses plans while this holds,
-/// so the refusal names the cause instead of the robot's reflex.
-pub fn idle_elsewhere(state: &ArmState, hold: &Joints) -> bool {
-    state.mode == ArmMode::Idle.code() && !within(&state.q_commanded, hold)
+/// Why an arm does not follow the daemon's hold ([`not_following`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NotFollowing {
+    /// Idle at a commanded position of its own.
+    IdleElsewhere,
+    /// Unavailable to motions: guiding mode, user stop, error recovery in progress.
+    Unavailable,
+    /// In a reflex.
+    InError,
+}
+
+impl NotFollowing {
+    /// Its code in [`crate::handoff::ArmShared::not_following`] (0: following).
+    pub fn code(self) -> u8 {
+        match self {
+            NotFollowing::IdleElsewhere => 1,
+            NotFollowing::Unavailable => 2,
+            NotFollowing::InError => 3,
+        }
+    }
+
+    /// The reason of `code`, `None` for 0 (following) or an unknown code.
+    pub fn from_code(code: u8) -> Option<NotFollowing> {
+        match code {
+            1 => Some(NotFollowing::IdleElsewhere),
+            2 => Some(NotFollowing::Unavailable),
+            3 => Some(NotFollowing::InError),
+            _ => None,
+        }
+    }
+
+    /// What the operator is told.
+    pub fn text(self) -> &'static str {
+        match self {
+            NotFollowing::IdleElsewhere => {
+                "idle at a commanded position of its own (a restarted, reconnected or recovered \
+                 robot, which the hold moves to once it stands still; or one outside the limits, \
+                 which the daemon's fault names: move it inside by hand)"
+            }
+            NotFollowing::Unavailable => {
+                "unavailable to motions (guiding mode, user stop or error recovery at the robot)"
+            }
+            NotFollowing::InError => "in a reflex (recover it: bilboctl recover)",
+        }
+    }
+}
+
+/// Whether, and why, the arm by its fresh `state` does not follow the daemon's hold at `hold`.
+/// A plan verified from the hold would start where the arm is not commanded, or on an arm that
+/// takes no motion: the robot's controller would refuse its first sample (FCI's start-pose
+/// check), or the plan would stream to an arm that stays put. The plan gate refuses plans
+/// meanwhile, so the refusal names the cause instead of the robot. An arm idle *at* the hold
+/// follows it: every arm starts so, and takes the motion from its first setpoint.
+pub fn not_following(state: &ArmState, hold: &Joints) -> Option<NotFollowing> {
+    match ArmMode::from_code(state.mode) {
+        Some(ArmMode::Idle) if !within(&state.q_commanded, hold) => {
+            Some(NotFollowing::IdleElsewhere)
+        }
+        Some(ArmMode::Idle | ArmMode::Moving) => None,
+        Some(ArmMode::Error) => Some(NotFollowing::InError),
+        Some(ArmMode::Unavailable) | None => Some(NotFollowing::Unavailable),
+    }
 }
 
 /// Whether `a` and `b` agree within [`START_TOLERANCE`] on every joint (a NaN never does).
@@ -200,12 +254,30 @@ mod tests {
     }
 
     #[test]
-    fn an_arm_idle_off_the_hold_does_not_follow_it_and_one_moving_or_at_the_hold_does() {
-        assert!(idle_elsewhere(&state(ArmMode::Idle, BACK), &HOLD));
-        assert!(!idle_elsewhere(&state(ArmMode::Idle, HOLD), &HOLD));
-        assert!(!idle_elsewhere(&state(ArmMode::Moving, BACK), &HOLD));
+    fn an_arm_idle_off_the_hold_unavailable_or_in_error_does_not_follow_it() {
+        let why = |mode, q| not_following(&state(mode, q), &HOLD);
+        assert_eq!(why(ArmMode::Idle, BACK), Some(NotFollowing::IdleElsewhere));
+        assert_eq!(
+            why(ArmMode::Idle, HOLD),
+            None,
+            "idle at the hold: every arm starts so"
+        );
+        assert_eq!(why(ArmMode::Moving, BACK), None);
+        assert_eq!(
+            why(ArmMode::Unavailable, HOLD),
+            Some(NotFollowing::Unavailable)
+        );
+        assert_eq!(why(ArmMode::Error, HOLD), Some(NotFollowing::InError));
         let mut nan = HOLD;
         nan[3] = f64::NAN;
-        assert!(idle_elsewhere(&state(ArmMode::Idle, nan), &HOLD));
+        assert_eq!(why(ArmMode::Idle, nan), Some(NotFollowing::IdleElsewhere));
+        for r in [
+            NotFollowing::IdleElsewhere,
+            NotFollowing::Unavailable,
+            NotFollowing::InError,
+        ] {
+            assert_eq!(NotFollowing::from_code(r.code()), Some(r));
+        }
+        assert_eq!(NotFollowing::from_code(0), None);
     }
 }

@@ -160,12 +160,12 @@ fn an_arm_back_idle_elsewhere_is_held_there_and_every_setpoint_stays_inside_the_
             "the hold moves only once the arm stood still for {STILL_STATES} states"
         );
         assert!(
-            shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            shared.arms[0].not_following.load(Ordering::Relaxed) != 0,
             "until then the arm does not follow the hold: the plan gate refuses plans"
         );
         run(200);
         assert!(
-            !shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            shared.arms[0].not_following.load(Ordering::Relaxed) == 0,
             "held where it is idle, it follows the hold again"
         );
         let ev = events(shared);
@@ -223,7 +223,7 @@ fn an_arm_back_outside_the_limits_is_not_held_there_and_nothing_outside_is_sent(
         assert!(sent.iter().all(|sp| sp.q == START), "the old hold stays");
         drop(sent);
         assert!(
-            shared.arms[0].idle_elsewhere.load(Ordering::Relaxed),
+            shared.arms[0].not_following.load(Ordering::Relaxed) != 0,
             "an arm the daemon cannot hold does not follow it: the plan gate refuses plans"
         );
         // Moved inside by hand, to the hold, and following it again: plans are taken again.
@@ -233,7 +233,7 @@ fn an_arm_back_outside_the_limits_is_not_held_there_and_nothing_outside_is_sent(
             a.mode = Some(ArmMode::Moving);
         }
         run(10);
-        assert!(!shared.arms[0].idle_elsewhere.load(Ordering::Relaxed));
+        assert_eq!(shared.arms[0].not_following.load(Ordering::Relaxed), 0);
     });
 }
 

@@ -809,13 +809,14 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
         }
         divergences.extend(d);
     }
-    // A failed run's files stay for a look: the arms' logs and commanded records, the
-    // recording, the simulators' logs.
-    let kept = (!result.status.success()).then(|| dir.keep());
+    // The run's files stay for a look until every check passed: the arms' logs and commanded
+    // records, the recording, the simulators' logs.
+    let kept = dir.keep();
     assert!(
         result.status.success(),
-        "bilboctl demo did not succeed (its files are kept in {kept:?}):\n{text}\nfranka-sim \
+        "bilboctl demo did not succeed (its files are kept in {}):\n{text}\nfranka-sim \
          left:\n{}\nfranka-sim right:\n{}\nthe stack's warnings and errors:\n{}",
+        kept.display(),
         logs[0],
         logs[1],
         stack_warnings(&out.join("logs"))
@@ -840,6 +841,8 @@ fn both_arms_on_their_own_franka_sim_run_a_bilboctl_demo_episode_to_success() {
         );
     }
     eprintln!("{}", text.lines().last().unwrap_or(""));
+    drop(sims);
+    let _ = std::fs::remove_dir_all(&kept);
     eprintln!("done in {:.1} s", t0.elapsed().as_secs_f64());
 }
 
