@@ -46,13 +46,11 @@ pub fn end_motion_at_exit<D: ArmDriver>(
     if last.mode != ArmMode::Moving {
         return Ok(Ending::NoMotion);
     }
-    if holds_still(last) {
-        driver.finish_motion()?;
-        Ok(Ending::Finished)
-    } else {
-        driver.stop()?;
-        Ok(Ending::Stopped)
+    if finish_if_still(driver, last)? {
+        return Ok(Ending::Finished);
     }
+    driver.stop()?;
+    Ok(Ending::Stopped)
 }
 
 /// The same end for a stream whose writer has *left* (the daemon stopped in order and dropped

@@ -24,13 +24,10 @@ use iceoryx2::prelude::ipc;
 /// processes take several times a release build's. Cargo does not rebuild it for the test, so
 /// it is as fresh as the last release build; the path is printed.
 pub fn release_bin_path(test: &str, name: &str) -> Option<PathBuf> {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/<profile>/deps/<test> → target/release/<name>
-    let path = exe
+    let profile = profile_dir();
+    let path = profile
         .parent()
-        .and_then(Path::parent)
-        .and_then(Path::parent)
-        .expect("test executable in target/<profile>/deps")
+        .expect("target/<profile> has a parent")
         .join("release")
         .join(name);
     if path.exists() {
@@ -51,13 +48,7 @@ pub fn release_bin_path(test: &str, name: &str) -> Option<PathBuf> {
 
 /// A binary of the workspace, next to the running test executable.
 pub fn bin_path(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/<profile>/deps/<test> → target/<profile>/<name>
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("test executable in target/<profile>/deps");
-    let path = dir.join(name);
+    let path = profile_dir().join(name);
     assert!(
         path.exists(),
         "{} not built: run `cargo build --workspace --bins` (or `cargo test --workspace`, which \
@@ -65,6 +56,16 @@ pub fn bin_path(name: &str) -> PathBuf {
         path.display()
     );
     path
+}
+
+/// The running test executable's profile directory: target/<profile>/deps/<test> →
+/// target/<profile>.
+fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("test executable in target/<profile>/deps")
+        .to_owned()
 }
 
 /// One child process of the stack.

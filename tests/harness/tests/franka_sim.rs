@@ -138,7 +138,7 @@ const CURVE_TRACKING: &str = "limits.curve_tracking_rad=0.1";
 /// judges the *measured* joint speed against the FR3's velocity curve (plus 0.1 rad/s), and its
 /// simulated servo, even with its physics at real time, was measured at up to 1.45x the
 /// commanded speed on J1 and J3 in the fling (`docs/real-arm.md`): at 0.98, a commanded J1 of
-/// 2.51 rad/s was measured at 2.83 against 2.619. At 0.75 the highest measured in 13 runs was
+/// 2.51 rad/s was measured at 2.83 against 2.619. At 0.75 the highest measured in 24 runs was
 /// J3 2.69 rad/s against 2.72; at 0.7 the episode itself failed 2 of 3 runs (the refinement
 /// spent its budget). A real FR3's controller follows its command far closer: this is room for
 /// the simulator's servo, not for our commands.
@@ -147,14 +147,14 @@ const TWO_SIM_MARGIN: &str = "limits.margin=0.75";
 /// The divergence bound (samples) of the two-simulator episode (default 20, for two robots'
 /// controllers whose clocks are crystals). Each franka-sim paces its robot's clock by its own
 /// sleeps on this shared machine, and two of them were measured up to 1.5 % apart in rate: over
-/// the 11 s fling that is about 170 samples. Measured over the passing runs: at most 59.
+/// the 11 s fling that is about 170 samples. Measured over 24 passing runs: at most 127.
 const TWO_SIM_DIVERGENCE: u64 = 250;
 
 /// The daemon holds `/dev/cpu_dma_latency` at 0 while it runs (default off): the CPUs poll
 /// instead of halting when idle. On this VM a halted virtual CPU is handed back to the host, and
 /// waking it for a simulator's 1 ms sleeps took long enough that two franka-sims beside a
-/// release-built stack ran at 0.71-0.76 of real time and 390-520 states/s (medians); held at 0,
-/// 0.94 and 870-890 states/s.
+/// release-built stack ran at 0.71-0.76 of real time and 390-540 states/s (medians); held at 0,
+/// 0.94 and 828-906 states/s.
 const CPU_DMA_LATENCY: &str = "control.cpu_dma_latency=true";
 
 /// How long a measurement waits for perception's settled metrics (default 10 s), for the same
